@@ -1,0 +1,280 @@
+"""Scene schema: the validated, typed form of a scene TOML file.
+
+Each TOML table is one pydantic model; arrays of tables (``[[fluid]]``, ``[[wall]]``, ``[[probe]]``) pick their
+variant with ``kind`` (a discriminated union). Every model forbids unknown keys and is strict: no string-to-number
+or bool-to-number coercion, and ``nan``/``inf`` are rejected. Values are SI: lengths [m], times [s], pressures [Pa].
+Checks on one table live on its model; checks across tables (regions inside the domain, unique probe names) live
+on :class:`Scene`. Region and probe variants live in ``regions.py`` and ``probes.py``; nothing here reads
+files (see ``loader.py``).
+"""
+
+from __future__ import annotations
+
+from typing import Literal, get_args, get_origin
+
+from pydantic import BaseModel, Field, PrivateAttr, ValidationInfo, field_validator, model_validator
+from pydantic_core import PydanticUndefined
+
+from tidemmps.scene.base import Point, SceneModel, SceneValueError, inline_toml, require_above_min
+from tidemmps.scene.probes import (
+    PROBE_NAME_PATTERN, ColumnHeightProbe, FrontProbe, PressureProbe, Probe, VelocityProbe, WaterLevelProbe,
+)
+from tidemmps.scene.regions import FluidBox, FluidPolygon, FluidRegion, WallBox, WallPolygon, WallPolyline, WallRegion
+
+__all__ = [
+    "SCHEMA_VERSION", "LIST_VARIANTS", "Scene", "DomainConfig", "TimeConfig", "PhysicsConfig", "MPSConfig",
+    "OutputConfig", "FluidBox", "FluidPolygon", "FluidRegion", "WallBox", "WallPolygon", "WallPolyline",
+    "WallRegion", "PressureProbe", "VelocityProbe", "WaterLevelProbe", "FrontProbe", "ColumnHeightProbe", "Probe",
+    "PROBE_NAME_PATTERN", "Point", "SceneModel", "SceneValueError", "schema_reference_markdown",
+]
+
+SCHEMA_VERSION = 1
+# Relative slack on "inside the domain" so that a region drawn exactly on the boundary passes despite rounding.
+DOMAIN_TOLERANCE_REL = 1e-9
+
+
+class DomainConfig(SceneModel):
+    """``[domain]``: the computational box [m]; particles leaving it stop the run."""
+
+    x_min: float = Field(0.0, description="Left edge of the computational box [m].")
+    x_max: float = Field(1.0, description="Right edge [m]; must be > x_min.")
+    z_min: float = Field(0.0, description="Bottom edge [m] (z points up).")
+    z_max: float = Field(1.0, description="Top edge [m]; must be > z_min.")
+    _check_max = field_validator("x_max", "z_max")(require_above_min)
+
+    def within(self, value: float, low: float, high: float) -> bool:
+        """Whether low <= value <= high [m], with a slack of DOMAIN_TOLERANCE_REL times the domain size."""
+        slack = DOMAIN_TOLERANCE_REL * max(self.x_max - self.x_min, self.z_max - self.z_min)
+        return low - slack <= value <= high + slack
+
+    def contains(self, x: float, z: float) -> bool:
+        """Whether the point (x, z) [m] lies in the box, boundary included."""
+        return self.within(x, self.x_min, self.x_max) and self.within(z, self.z_min, self.z_max)
+
+    def describe(self) -> str:
+        """The box as text, e.g. ``[0, 0.584] x [0, 0.6]``."""
+        return f"[{self.x_min:g}, {self.x_max:g}] x [{self.z_min:g}, {self.z_max:g}]"
+
+
+class TimeConfig(SceneModel):
+    """``[time]``: end time and time-step limits [s]."""
+
+    stop: float = Field(1.0, gt=0, description="Simulated end time [s].")
+    dt: float = Field(1e-3, gt=0, description="Maximum time step [s]; must be <= stop. The step adapts down.")
+    courant: float = Field(0.2, gt=0, le=1, description="Maximum Courant number max|u| dt / l0 [-].")
+    viscous_number: float = Field(0.2, gt=0, le=0.5, description="Maximum viscous number nu dt / l0^2 [-].")
+
+    @field_validator("dt")
+    @classmethod
+    def _dt_within_stop(cls, value: float, info: ValidationInfo) -> float:
+        stop = info.data.get("stop")
+        if stop is not None and value > stop:
+            raise ValueError(f"must be <= time.stop = {stop:g} (got {value:g})")
+        return value
+
+
+class PhysicsConfig(SceneModel):
+    """``[physics]``: fluid properties and gravity."""
+
+    gravity: float = Field(9.81, ge=0, description="Gravitational acceleration, pointing to -z [m/s^2].")
+    density: float = Field(1000.0, gt=0, description="Fluid density rho [kg/m^3].")
+    viscosity: float = Field(1.0e-6, ge=0, description="Kinematic viscosity nu [m^2/s].")
+
+
+class MPSConfig(SceneModel):
+    """``[mps]``: particle resolution and the MPS scheme."""
+
+    particle_spacing: float = Field(
+        0.01, gt=0, description="Initial particle spacing l0 [m]; 2 l0 must fit across the domain."
+    )
+    radius_density: float = Field(
+        2.1, gt=1, le=5, description="Influence radius for number density and gradient, r_e / l0 [-]."
+    )
+    radius_laplacian: float = Field(
+        3.1, gt=1, le=5, description="Influence radius for Laplacian, viscosity and PPE, r_e / l0 [-]."
+    )
+    surface_threshold: float = Field(
+        0.97, gt=0, lt=1, description="beta [-]: a particle is on the free surface if n* < beta n0."
+    )
+    pressure_solver: Literal["cg", "jacobi"] = Field("cg", description="Pressure Poisson solver.")
+    solver_tolerance: float = Field(
+        1e-6, gt=0, lt=1, description="Stop when the relative residual ||r|| / ||b|| falls below this [-]."
+    )
+    solver_max_iterations: int = Field(5000, ge=1, description="Iteration limit of the pressure solver [-].")
+    jacobi_relaxation: float = Field(1.0, gt=0, le=1, description="Damping factor omega of the Jacobi update [-].")
+    compressibility: float = Field(
+        0.45e-9, ge=0, description="Artificial compressibility alpha_c on the PPE diagonal [1/Pa]."
+    )
+    source_relaxation: float = Field(
+        1.0, gt=0, le=1, description="gamma_r multiplying the number-density source term [-]."
+    )
+    gradient: Literal["ko96", "cmps"] = Field(
+        "ko96", description="Pressure gradient model: Koshizuka-Oka 1996 or corrected (CMPS)."
+    )
+    collision_distance: float = Field(
+        0.5, ge=0, lt=1, description="Collision model distance as a fraction of l0 [-]; 0 disables it."
+    )
+    collision_restitution: float = Field(
+        0.2, ge=0, le=1, description="Coefficient of restitution of the collision model [-]."
+    )
+    clip_negative_pressure: bool = Field(True, description="Set negative pressures to zero after each solve.")
+    reorder_interval: int = Field(20, ge=1, description="Steps between reordering particles by cell [-].")
+
+
+class OutputConfig(SceneModel):
+    """``[output]``: what a run writes and how often."""
+
+    interval: float = Field(0.01, gt=0, description="Simulated time between output frames [s].")
+    rerun: bool = Field(True, description="Write a rerun recording (run.rrd).")
+    hdf5: bool = Field(True, description="Write an HDF5 file (run.h5).")
+    pressure_color_max: float = Field(
+        0.0, ge=0, description="Pressure at the top of the colour scale [Pa]; 0 = rho g H of the initial fluid."
+    )
+    particles: bool = Field(True, description="Store per-frame particle state (positions, velocities, pressures).")
+
+
+
+def _variants(union: object) -> dict[str, type[SceneModel]]:
+    members = get_args(get_args(union)[0])
+    return {member.model_fields["kind"].default: member for member in members}
+
+
+# Array-of-tables keys of Scene -> {kind: model}; used by the loader (override paths, error keys) and the reference.
+LIST_VARIANTS: dict[str, dict[str, type[SceneModel]]] = {
+    "fluid": _variants(FluidRegion),
+    "wall": _variants(WallRegion),
+    "probe": _variants(Probe),
+}
+
+
+class Scene(SceneModel):
+    """A complete, validated scene. ``source_path`` is the file it came from (not a TOML key)."""
+
+    schema_version: int = Field(SCHEMA_VERSION, description="Scene format version; must be 1.")
+    name: str = Field("", description="Scene name; default: the file stem.")
+    description: str = Field("", description="Free text describing the scene.")
+    domain: DomainConfig = Field(default_factory=DomainConfig, description="Computational box.")
+    time: TimeConfig = Field(default_factory=TimeConfig, description="End time and time-step limits.")
+    physics: PhysicsConfig = Field(default_factory=PhysicsConfig, description="Fluid properties and gravity.")
+    mps: MPSConfig = Field(default_factory=MPSConfig, description="Resolution and MPS scheme.")
+    output: OutputConfig = Field(default_factory=OutputConfig, description="Output files and frequency.")
+    fluid: list[FluidRegion] = Field(default_factory=list, description="Regions filled with fluid.")
+    wall: list[WallRegion] = Field(default_factory=list, description="Solid walls.")
+    probe: list[Probe] = Field(default_factory=list, description="Measurements recorded at every output frame.")
+    _source_path: str = PrivateAttr("<dict>")
+
+    @property
+    def source_path(self) -> str:
+        """The scene file this scene was loaded from, or ``"<dict>"``."""
+        return self._source_path
+
+    def probe_names(self) -> list[str]:
+        """Names of all probes, in file order."""
+        return [probe.name for probe in self.probe]
+
+    @field_validator("schema_version")
+    @classmethod
+    def _known_version(cls, value: int) -> int:
+        if value != SCHEMA_VERSION:
+            raise ValueError(f"unsupported schema version {value} (this tidemmps reads {SCHEMA_VERSION})")
+        return value
+
+    @model_validator(mode="after")
+    def _check_across_tables(self) -> Scene:
+        domain, spacing = self.domain, self.mps.particle_spacing
+        width, height = domain.x_max - domain.x_min, domain.z_max - domain.z_min
+        if 2 * spacing > min(width, height):
+            raise SceneValueError(
+                "mps.particle_spacing",
+                f"must allow 2 spacings across the domain {domain.describe()} (got {spacing:g})",
+            )
+        for index, region in enumerate(self.fluid):
+            if not all(domain.contains(x, z) for x, z in region.corners()):
+                raise SceneValueError(f"fluid[{index}]", f"region lies outside the domain {domain.describe()}")
+        seen: set[str] = set()
+        for index, probe in enumerate(self.probe):
+            if probe.name in seen:
+                raise SceneValueError(f"probe[{index}].name", f"duplicate probe name '{probe.name}'")
+            seen.add(probe.name)
+            self._check_probe_position(index, probe)
+        return self
+
+    def _check_probe_position(self, index: int, probe: Probe) -> None:
+        domain = self.domain
+        for key, low, high in (
+            ("x", domain.x_min, domain.x_max),
+            ("z", domain.z_min, domain.z_max),
+            ("z_floor", domain.z_min, domain.z_max),
+        ):
+            value = getattr(probe, key, None)
+            if value is not None and not domain.within(value, low, high):
+                raise SceneValueError(f"probe[{index}].{key}", f"{value:g} lies outside the domain {domain.describe()}")
+
+
+def _type_name(annotation: object) -> str:
+    if get_origin(annotation) is Literal:
+        return " \\| ".join(f'"{value}"' if isinstance(value, str) else str(value) for value in get_args(annotation))
+    if get_origin(annotation) is list:
+        return "array"
+    arguments = [arg for arg in get_args(annotation) if arg is not type(None)]
+    if arguments:
+        return f"{_type_name(arguments[0])} or unset"
+    return {float: "float", int: "int", bool: "bool", str: "string"}.get(annotation, "table")
+
+
+def _default_text(key: str, field) -> str:
+    if key == "kind" or (field.default is PydanticUndefined and field.default_factory is None):
+        return "required"
+    value = field.default_factory() if field.default_factory is not None else field.default
+    return "unset" if value is None else f"`{inline_toml(value)}`"
+
+
+def _constraint_text(field) -> str:
+    bounds = {}
+    for item in field.metadata:
+        for attribute in ("gt", "ge", "lt", "le", "min_length", "max_length", "pattern"):
+            if getattr(item, attribute, None) is not None:
+                bounds[attribute] = getattr(item, attribute)
+    if "pattern" in bounds:
+        return "only A-Z a-z 0-9 _ -"
+    if bounds.get("min_length") is not None and bounds.get("min_length") == bounds.get("max_length"):
+        return f"length {bounds['min_length']}"
+    symbols = {"gt": ">", "ge": ">=", "lt": "<", "le": "<=", "min_length": "length >=", "max_length": "length <="}
+    return ", ".join(f"{symbols[name]} {value:g}" for name, value in bounds.items())
+
+
+def _rows(table: str, model: type[SceneModel]) -> list[str]:
+    rows = []
+    for key, field in model.model_fields.items():
+        if isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel) or key in LIST_VARIANTS:
+            continue
+        cells = [table, f"`{key}`", _type_name(field.annotation), _default_text(key, field), _constraint_text(field)]
+        cells.append((field.description or "").replace("|", "\\|"))
+        rows.append("| " + " | ".join(cells) + " |")
+    return rows
+
+
+def schema_reference_markdown() -> str:
+    """The scene-file reference (docs/scene_reference.md) built from the field descriptions of :class:`Scene`."""
+    lines = [
+        "# Scene file reference",
+        "",
+        "Generated by `tidemmps.scene.schema.schema_reference_markdown()`; do not edit by hand.",
+        "Every scene file starts with `schema_version = 1`. Values are SI. Unknown keys are errors.",
+        'Arrays of tables (`[[fluid]]`, `[[wall]]`, `[[probe]]`) choose their variant with `kind = "..."`.',
+        "Override any key on the command line with `--set table.key=value` (arrays: `probe[0].x=0.1`).",
+        "Across tables: fluid regions and probe positions must lie inside `[domain]` (walls may extend outside),",
+        "probe names must be unique, and two particle spacings must fit across the domain.",
+        "",
+        "| table | key | type | default | constraint | description |",
+        "|---|---|---|---|---|---|",
+    ]
+    lines += _rows("(top level)", Scene)
+    for key, field in Scene.model_fields.items():
+        if isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel):
+            lines += _rows(f"[{key}]", field.annotation)
+    for key, variants in LIST_VARIANTS.items():
+        for kind, model in variants.items():
+            lines += _rows(f'[[{key}]] kind="{kind}"', model)
+    lines.append("")
+    return "\n".join(lines)
