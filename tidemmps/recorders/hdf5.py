@@ -1,0 +1,191 @@
+"""HDF5 output of a run (``run.h5``), written incrementally so that a crashed run leaves a readable file.
+
+Every per-frame dataset is resizable along its first axis and grows by one row per frame; the file is flushed
+after every frame. Solver statistics are buffered and appended in blocks of :data:`SOLVER_BLOCK_STEPS` steps
+(and at every frame and at close). Every dataset carries a non-empty ``units`` attribute ("1" = dimensionless).
+The layout is documented in ``docs/output.md``.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .base import PARTICLE_KIND_LEGEND, Recorder, RunInfo, Snapshot, StepStats
+
+__all__ = ["HDF5Recorder", "FORMAT", "SOLVER_BLOCK_STEPS", "SOLVER_DATASETS"]
+
+_log = logging.getLogger(__name__)
+
+FORMAT = "tidemmps-run/1"
+SOLVER_BLOCK_STEPS = 200
+
+# StepStats field -> (dtype, units) of /solver/<field>.
+SOLVER_DATASETS: dict[str, tuple[type, str]] = {
+    "step": (np.int64, "1"),
+    "time": (np.float64, "s"),
+    "dt": (np.float64, "s"),
+    "ppe_iterations": (np.int64, "1"),
+    "ppe_residual": (np.float64, "1"),
+    "max_speed": (np.float64, "m/s"),
+    "particle_count": (np.int64, "1"),
+}
+
+# Rows up to 4 KiB (scalars, probes, small particle sets) are grouped into chunks of about 64 KiB; larger rows
+# (particle arrays) get one frame per chunk, split along particles so that no chunk exceeds 1 MiB, the default
+# HDF5 chunk cache.
+_SMALL_ROW_BYTES = 4 << 10
+_SMALL_CHUNK_BYTES = 64 << 10
+_LARGE_CHUNK_BYTES = 1 << 20
+
+
+class HDF5Recorder(Recorder):
+    """Writes ``/time``, ``/step``, ``/particles/*``, ``/probes/<name>/*`` and ``/solver/*`` to ``path``."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self._file: h5py.File | None = None
+        self._info: RunInfo | None = None
+        self._pending_steps: list[StepStats] = []
+        self._closed = False
+
+    def open(self, info: RunInfo) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._info = info
+        f = self._file = h5py.File(self.path, "w")
+        f.attrs["format"] = FORMAT
+        f.attrs["status"] = "running"
+        f.attrs["app_id"] = info.app_id
+        f.attrs["run_name"] = info.run_name
+        f.attrs["scene"] = info.scene_text
+        f.attrs["package_version"] = info.package_version
+        f.attrs["git_commit"] = info.git_commit
+        f.attrs["particle_spacing"] = float(info.particle_spacing)
+        f.attrs["domain"] = np.asarray(info.domain, dtype=np.float64)
+        f.attrs["pressure_color_max"] = float(info.pressure_color_max)
+
+        n = info.particle_count
+        _series(f, "time", (), np.float64, "s")
+        _series(f, "step", (), np.int64, "1")
+
+        particles = f.create_group("particles")
+        kind = particles.create_dataset("kind", data=np.asarray(info.particle_kind, dtype=np.int8))
+        kind.attrs["units"] = "1"
+        kind.attrs["legend"] = PARTICLE_KIND_LEGEND
+        initial = particles.create_dataset(
+            "initial_position", data=np.asarray(info.initial_position, dtype=np.float64))
+        initial.attrs["units"] = "m"
+        if info.store_particles:
+            _series(particles, "position", (n, 2), np.float64, "m")
+            _series(particles, "velocity", (n, 2), np.float64, "m/s")
+            _series(particles, "pressure", (n,), np.float64, "Pa")
+
+        probes = f.create_group("probes")
+        for spec in info.probes:
+            group = probes.create_group(spec.name)
+            group.attrs["kind"] = spec.kind
+            group.attrs["units"] = spec.units
+            group.attrs["components"] = list(spec.components)
+            _series(group, "time", (), np.float64, "s")
+            value = _series(group, "value", (len(spec.components),), np.float64, spec.units)
+            value.attrs["kind"] = spec.kind
+            value.attrs["components"] = list(spec.components)
+
+        solver = f.create_group("solver")
+        for name, (dtype, units) in SOLVER_DATASETS.items():
+            _series(solver, name, (), dtype, units)
+        f.flush()
+
+    def record_step(self, stats: StepStats) -> None:
+        self._pending_steps.append(stats)
+        if len(self._pending_steps) >= SOLVER_BLOCK_STEPS:
+            self._write_pending_steps()
+            self._require_file().flush()
+
+    def record_frame(self, snap: Snapshot) -> None:
+        f = self._require_file()
+        info = self._info
+        _append(f["time"], snap.time)
+        _append(f["step"], snap.step)
+        if info.store_particles:
+            n = info.particle_count
+            _append(f["particles/position"], _checked(snap.position, (n, 2), "position"))
+            _append(f["particles/velocity"], _checked(snap.velocity, (n, 2), "velocity"))
+            _append(f["particles/pressure"], _checked(snap.pressure, (n,), "pressure"))
+        for name, value in snap.probes.items():
+            spec = info.probe(name)
+            group = f["probes"][name]
+            _append(group["time"], snap.time)
+            _append(group["value"], _checked(value, (len(spec.components),), f"probe {name!r}"))
+        self._write_pending_steps()
+        f.flush()
+
+    def close(self, status: str) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        f, self._file = self._file, None
+        if f is None:
+            return
+        try:
+            self._write_pending_steps(f)
+        except Exception as exc:  # the status and the frames already written are worth more than the tail
+            _log.error("%s: could not write the last solver statistics: %s", self.path, exc)
+        finally:
+            try:
+                f.attrs["status"] = status
+            finally:
+                f.close()
+
+    def _require_file(self) -> h5py.File:
+        if self._file is None:
+            raise RuntimeError(f"HDF5Recorder({self.path}) is not open")
+        return self._file
+
+    def _write_pending_steps(self, f: h5py.File | None = None) -> None:
+        if not self._pending_steps:
+            return
+        if f is None:
+            f = self._require_file()
+        steps, self._pending_steps = self._pending_steps, []
+        for name in SOLVER_DATASETS:
+            _append_block(f["solver"][name], np.array([getattr(s, name) for s in steps]))
+
+
+def _series(group: h5py.Group, name: str, row_shape: tuple[int, ...], dtype, units: str) -> h5py.Dataset:
+    """An empty dataset that grows by rows along axis 0, with a ``units`` attribute."""
+    dataset = group.create_dataset(
+        name, shape=(0, *row_shape), maxshape=(None, *row_shape), dtype=dtype,
+        chunks=_chunk_shape(row_shape, np.dtype(dtype).itemsize))
+    dataset.attrs["units"] = units
+    return dataset
+
+
+def _chunk_shape(row_shape: tuple[int, ...], itemsize: int) -> tuple[int, ...]:
+    row_bytes = itemsize * int(np.prod(row_shape, dtype=np.int64))
+    if row_bytes <= _SMALL_ROW_BYTES:
+        return (max(1, _SMALL_CHUNK_BYTES // max(1, row_bytes)), *row_shape)
+    particles_per_chunk = max(1, _LARGE_CHUNK_BYTES // (row_bytes // row_shape[0]))
+    return (1, min(row_shape[0], particles_per_chunk), *row_shape[1:])
+
+
+def _append(dataset: h5py.Dataset, row) -> None:
+    k = dataset.shape[0]
+    dataset.resize(k + 1, axis=0)
+    dataset[k] = row
+
+
+def _append_block(dataset: h5py.Dataset, rows: np.ndarray) -> None:
+    k = dataset.shape[0]
+    dataset.resize(k + len(rows), axis=0)
+    dataset[k:] = rows
+
+
+def _checked(array, shape: tuple[int, ...], what: str) -> np.ndarray:
+    array = np.asarray(array, dtype=np.float64)
+    if array.shape != shape:
+        raise ValueError(f"snapshot {what}: expected shape {shape}, got {array.shape}")
+    return array

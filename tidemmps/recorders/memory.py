@@ -1,0 +1,67 @@
+"""In-memory recorder: keeps everything a run reports, for tests and notebooks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Recorder, RunInfo, Snapshot, StepStats
+
+__all__ = ["MemoryRecorder"]
+
+
+class MemoryRecorder(Recorder):
+    """Keeps the RunInfo, every StepStats and a copy of every Snapshot; ``status`` is set by ``close``."""
+
+    def __init__(self) -> None:
+        self.info: RunInfo | None = None
+        self.steps: list[StepStats] = []
+        self.frames: list[Snapshot] = []
+        self.status: str | None = None
+
+    def open(self, info: RunInfo) -> None:
+        self.info = info
+
+    def record_step(self, stats: StepStats) -> None:
+        self.steps.append(stats)
+
+    def record_frame(self, snap: Snapshot) -> None:
+        # Copies: a simulation may hand out views of buffers it reuses for the next frame.
+        self.frames.append(Snapshot(
+            step=snap.step, time=snap.time,
+            position=np.array(snap.position, dtype=np.float64),
+            velocity=np.array(snap.velocity, dtype=np.float64),
+            pressure=np.array(snap.pressure, dtype=np.float64),
+            probes={name: np.array(value, dtype=np.float64) for name, value in snap.probes.items()},
+        ))
+
+    def close(self, status: str) -> None:
+        if self.status is None:
+            self.status = status
+
+    @property
+    def closed(self) -> bool:
+        return self.status is not None
+
+    def frame_times(self) -> np.ndarray:
+        """Output times [s], shape [frame_count]."""
+        return np.array([f.time for f in self.frames], dtype=np.float64)
+
+    def probe_series(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(times [s] shape [k], values shape [k, component_count]) over the frames that carry probe ``name``."""
+        frames = [f for f in self.frames if name in f.probes]
+        if self.info is not None:
+            components = len(self.info.probe(name).components)  # KeyError for an undeclared probe
+        elif frames:
+            components = len(frames[0].probes[name])
+        else:
+            raise KeyError(f"no probe named {name!r} was recorded")
+        t = np.array([f.time for f in frames], dtype=np.float64)
+        values = np.array([f.probes[name] for f in frames], dtype=np.float64).reshape(len(frames), components)
+        return t, values
+
+    def solver_series(self, field: str) -> tuple[np.ndarray, np.ndarray]:
+        """(times [s], values) of one StepStats field over all recorded steps."""
+        if field not in StepStats.__dataclass_fields__:
+            raise KeyError(f"StepStats has no field {field!r}")
+        t = np.array([s.time for s in self.steps], dtype=np.float64)
+        return t, np.array([getattr(s, field) for s in self.steps])
