@@ -106,7 +106,7 @@ class MPSConfig(SceneModel):
         0.45e-9, ge=0, description="Artificial compressibility alpha_c on the PPE diagonal [1/Pa]."
     )
     source_relaxation: float = Field(
-        1.0, gt=0, le=1, description="gamma_r multiplying the number-density source term [-]."
+        0.2, gt=0, le=1, description="gamma_r multiplying the number-density source term [-] (0.2: Koshizuka-group teaching code; 1: KO96, noisier)."
     )
     gradient: Literal["ko96", "cmps"] = Field(
         "ko96", description="Pressure gradient model: Koshizuka-Oka 1996 or corrected (CMPS)."

@@ -1,0 +1,55 @@
+"""Work fields of the MPS solver, allocated once at build time, and its constants as one device struct.
+
+Constants live in a 0-d struct field (not Python attributes baked into kernels), so one compiled kernel set
+serves every scene of a process and a changed constant can never be silently ignored.
+"""
+
+from __future__ import annotations
+
+import taichi as ti
+
+MPSConstants = ti.types.struct(
+    l0=float,        # particle spacing [m]
+    re_n=float,      # radius of number density and gradient [m]
+    re_l=float,      # radius of Laplacian / viscosity / PPE [m]
+    n0_n=float,      # lattice number density for re_n [-]
+    n0_l=float,      # lattice number density for re_l [-]
+    lap_coef=float,  # 2d / (λ n0_l) [1/m²]
+    beta=float,      # free-surface threshold on n*/n0 [-]
+    rho=float,       # water density [kg/m³]
+    nu=float,        # kinematic viscosity [m²/s]
+    gravity=ti.types.vector(2, float),  # [m/s²]
+    alpha_c=float,   # artificial compressibility [1/Pa]
+    gamma_r=float,   # source relaxation [-]
+    coll_dist=float,  # collision distance [m]
+    coll_e=float,    # collision restitution [-]
+    clip_negative=ti.i32,
+    cmps=ti.i32,     # 1: Khayyer–Gotoh (2008) antisymmetric gradient; 0: Koshizuka et al. (1998)
+)
+
+
+@ti.data_oriented
+class MPSFields:
+    """Per-particle work arrays of one MPS step. Shapes ``[count]`` unless noted; ``row_capacity`` PPE entries per row."""
+
+    def __init__(self, count: int, row_capacity: int):
+        self.count = count
+        self.row_capacity = row_capacity
+        self.const = MPSConstants.field(shape=())
+        self.number_density = ti.field(float, count)        # n* [-]
+        self.flag = ti.field(ti.i32, count)                 # UNKNOWN / SURFACE / EXCLUDED
+        self.dv = ti.Vector.field(2, float, count)          # velocity increment [m/s]
+        self.p_min = ti.field(float, count)                 # p̂_i [Pa]
+        self.x_build = ti.Vector.field(2, float, count)     # positions at the last neighbour build [m]
+        # PPE, matrix-free in compact rows: A p = b, A = diag − Σ offdiag
+        self.diag = ti.field(float, count)                  # [1/m²]
+        self.rhs = ti.field(float, count)                   # [Pa/m²]
+        self.row_count = ti.field(ti.i32, count)
+        self.col = ti.field(ti.i32, (count, row_capacity))
+        self.val = ti.field(float, (count, row_capacity))   # off-diagonal entries, negative [1/m²]
+        # Krylov / Jacobi vectors
+        self.res = ti.field(float, count)
+        self.zvec = ti.field(float, count)
+        self.dir = ti.field(float, count)
+        self.adir = ti.field(float, count)
+        self.tmp = ti.field(float, count)

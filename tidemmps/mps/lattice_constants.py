@@ -1,0 +1,43 @@
+"""Reference number density n0 and Laplacian normalisation λ, summed on the initial square lattice.
+
+Koshizuka & Oka (1996): ``w(r) = r_e/r − 1`` for ``0 < r < r_e``;
+``n0 = Σ_{j≠i} w(r_ij)``, ``λ = Σ r_ij² w(r_ij) / Σ w(r_ij)`` for an interior particle of the initial lattice
+(physics.md §1.1 — the lattice values, not the continuous ``r_e²/6``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def weight(r: np.ndarray, re: float) -> np.ndarray:
+    """MPS weight ``r_e/r − 1`` inside the radius, 0 outside and at r = 0."""
+    r = np.asarray(r, dtype=float)
+    out = np.zeros_like(r)
+    inside = (r > 0.0) & (r < re)
+    out[inside] = re / r[inside] - 1.0
+    return out
+
+
+@dataclass(frozen=True)
+class LatticeConstants:
+    """n0 [-] and λ [m²] for one effective radius ``re`` [m] on a lattice of spacing ``l0`` [m]."""
+
+    re: float
+    n0: float
+    lam: float
+    neighbours: int
+
+
+def lattice_constants(radius: float, l0: float) -> LatticeConstants:
+    """Constants for ``re = radius · l0`` (radius in spacings)."""
+    reach = int(np.ceil(radius)) + 1
+    i, k = np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1), indexing="ij")
+    r = np.hypot(i, k).ravel() * l0
+    re = radius * l0
+    w = weight(r, re)
+    n0 = float(w.sum())
+    lam = float((r**2 * w).sum() / n0)
+    return LatticeConstants(re=re, n0=n0, lam=lam, neighbours=int(np.count_nonzero(w)))

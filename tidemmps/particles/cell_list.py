@@ -1,0 +1,112 @@
+"""Uniform-grid cell list with a counting sort, and fixed-capacity neighbour lists.
+
+The grid covers a box (the domain plus its wall layers); particles outside it are clamped into the border
+cells, so they are still found (escape is detected elsewhere). Within each cell particle indices are sorted,
+so the neighbour order — and every floating-point sum over neighbours — is the same on every run.
+
+``neighbors[i, k]`` for ``k < neighbor_count[i]``: indices of all particles ``j ≠ i`` with ``|x_j − x_i| < radius``.
+"""
+
+
+import numpy as np
+import taichi as ti
+
+from tidemmps.errors import SimulationError
+
+
+@ti.data_oriented
+class CellList:
+    def __init__(self, capacity: int, lower: tuple[float, float], upper: tuple[float, float],
+                 radius: float, max_neighbors: int):
+        self.capacity = capacity
+        self.radius = radius
+        self.max_neighbors = max_neighbors
+        self.lower = ti.Vector([float(lower[0]), float(lower[1])])
+        self.cell_size = radius
+        self.nx = max(1, int(np.ceil((upper[0] - lower[0]) / radius)))
+        self.nz = max(1, int(np.ceil((upper[1] - lower[1]) / radius)))
+        cells = self.nx * self.nz
+        self.cell_count = ti.field(ti.i32, cells)
+        self.cell_start = ti.field(ti.i32, cells + 1)
+        self.cell_of = ti.field(ti.i32, capacity)
+        self.rank = ti.field(ti.i32, capacity)
+        self.sorted = ti.field(ti.i32, capacity)
+        self.neighbors = ti.field(ti.i32, (capacity, max_neighbors))
+        self.neighbor_count = ti.field(ti.i32, capacity)
+
+    @ti.func
+    def cell_coords(self, x):
+        c = ti.cast(ti.floor((x - self.lower) / self.cell_size), ti.i32)
+        return ti.Vector([ti.math.clamp(c[0], 0, self.nx - 1), ti.math.clamp(c[1], 0, self.nz - 1)])
+
+    @ti.kernel
+    def _count(self, x: ti.template(), n: ti.i32):
+        for c in self.cell_count:
+            self.cell_count[c] = 0
+        for i in range(n):
+            cc = self.cell_coords(x[i])
+            c = cc[0] * self.nz + cc[1]
+            self.cell_of[i] = c
+            self.rank[i] = ti.atomic_add(self.cell_count[c], 1)
+
+    @ti.kernel
+    def _scan_scatter(self, n: ti.i32):
+        self.cell_start[0] = 0
+        ti.loop_config(serialize=True)
+        for c in range(self.nx * self.nz):
+            self.cell_start[c + 1] = self.cell_start[c] + self.cell_count[c]
+        for i in range(n):
+            self.sorted[self.cell_start[self.cell_of[i]] + self.rank[i]] = i
+        for c in range(self.nx * self.nz):  # insertion sort: deterministic order within a cell
+            begin, end = self.cell_start[c], self.cell_start[c + 1]
+            for a in range(begin + 1, end):
+                key = self.sorted[a]
+                b = a - 1
+                while b >= begin and self.sorted[b] > key:
+                    self.sorted[b + 1] = self.sorted[b]
+                    b -= 1
+                self.sorted[b + 1] = key
+
+    @ti.kernel
+    def _gather(self, x: ti.template(), n: ti.i32) -> ti.i32:
+        overflow = 0
+        r2 = self.radius * self.radius
+        for i in range(n):
+            xi = x[i]
+            ci = self.cell_coords(xi)
+            count = 0
+            for dx, dz in ti.ndrange((-1, 2), (-1, 2)):
+                cx, cz = ci[0] + dx, ci[1] + dz
+                if 0 <= cx < self.nx and 0 <= cz < self.nz:
+                    c = cx * self.nz + cz
+                    for s in range(self.cell_start[c], self.cell_start[c + 1]):
+                        j = self.sorted[s]
+                        d = x[j] - xi
+                        if j != i and d.dot(d) < r2:
+                            if count < self.max_neighbors:
+                                self.neighbors[i, count] = j
+                            count += 1
+            if count > self.max_neighbors:
+                overflow = ti.max(overflow, count)
+                count = self.max_neighbors
+            self.neighbor_count[i] = count
+        return overflow
+
+    def sort(self, x, n: int) -> None:
+        """Counting sort of particle indices by cell (fills ``sorted`` and ``cell_start``)."""
+        self._count(x, n)
+        self._scan_scatter(n)
+
+    def update(self, x, n: int) -> None:
+        """Rebuild the neighbour lists for positions ``x`` (a vector field) of the first ``n`` particles."""
+        self.sort(x, n)
+        overflow = self._gather(x, n)
+        if overflow:
+            raise SimulationError(
+                f"neighbour list overflow: a particle has {overflow} neighbours within {self.radius:.4g} m "
+                f"(capacity {self.max_neighbors}); particles are clustering — lower time.courant or raise "
+                "mps.collision_distance")
+
+    def cell_order(self) -> np.ndarray:
+        """Particle indices in cell order (valid after ``sort``/``update``)."""
+        return self.sorted.to_numpy()

@@ -1,0 +1,79 @@
+"""The only place that calls ``ti.init``: backend, floating-point precision, threads, offline cache.
+
+Fields and kernels belong to one runtime; ``init`` again invalidates every earlier field and kernel
+(Taichi resets itself), so a process calls it once per configuration.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")  # else every ti.init phones home
+
+import taichi as ti  # noqa: E402
+
+ARCHES = {"cpu": "cpu", "cuda": "cuda", "vulkan": "vulkan", "metal": "metal", "gpu": "gpu"}
+PRECISIONS = ("f64", "f32")
+
+
+@dataclass(frozen=True)
+class RuntimeConfig:
+    arch: str = "cpu"
+    precision: str = "f64"
+    threads: int = 0  # 0: all cores
+    debug: bool = False
+
+
+_active: RuntimeConfig | None = None
+
+# Light loops (vector updates, reductions over a few 10k elements) run serially on the CPU backend: a parallel
+# loop there costs ~100 µs of thread dispatch on this machine class, more than the work itself. Kernels read
+# this flag when they compile, so it is set before any kernel compiles and on every re-init.
+LIGHT_LOOPS_SERIAL = True
+
+
+def default_cache_dir() -> Path:
+    """Offline kernel cache: ``$TIDEMMPS_CACHE`` or ``~/.cache/tidemmps/ticache``."""
+    env = os.environ.get("TIDEMMPS_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "tidemmps" / "ticache"
+
+
+def init(arch: str = "cpu", precision: str = "f64", threads: int = 0, debug: bool = False) -> RuntimeConfig:
+    """Initialise Taichi once for this configuration; a repeated call with the same configuration is free."""
+    global _active, LIGHT_LOOPS_SERIAL
+    config = RuntimeConfig(arch, precision, threads, debug)
+    if _active == config:
+        return config
+    if arch not in ARCHES:
+        raise ValueError(f"unknown arch {arch!r}; choose one of {', '.join(ARCHES)}")
+    if precision not in PRECISIONS:
+        raise ValueError(f"unknown precision {precision!r}; choose f64 or f32")
+    kwargs = dict(
+        arch=getattr(ti, ARCHES[arch]),
+        default_fp=ti.f64 if precision == "f64" else ti.f32,
+        default_ip=ti.i32,
+        random_seed=0,
+        offline_cache=True,
+        offline_cache_file_path=str(default_cache_dir()),
+        log_level=ti.WARN,
+        debug=debug,
+    )
+    if threads > 0:
+        kwargs["cpu_max_num_threads"] = threads
+    LIGHT_LOOPS_SERIAL = arch == "cpu"
+    ti.init(**kwargs)
+    _active = config
+    return config
+
+
+def active() -> RuntimeConfig | None:
+    return _active
+
+
+def real_dtype():
+    """NumPy dtype that matches Taichi's ``float`` under the active runtime."""
+    import numpy as np
+
+    return np.float32 if _active is not None and _active.precision == "f32" else np.float64

@@ -1,0 +1,96 @@
+"""Clock, step and run loop: the solver advances, probes measure, recorders write on their schedules.
+
+``Simulation.step()`` chooses Δt (maximum step, Courant and viscous limits), advances the solver and
+returns the step's statistics; ``run()`` repeats it until the stop time, handing a ``Snapshot`` to the
+recorders at t = 0 and at every output interval, and stops cleanly on a ``SimulationError``.
+"""
+
+from __future__ import annotations
+
+import time as wallclock
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tidemmps.diagnostics.probes import Probe, ProbeReading
+from tidemmps.recorders.base import Recorder, Snapshot, StepStats
+
+
+@dataclass(frozen=True)
+class Clock:
+    """Time-step limits: Δt = min(dt_max, C l0 / max|u|, V l0² / ν)."""
+
+    stop: float           # [s]
+    dt_max: float         # [s]
+    courant: float        # [-]
+    viscous_number: float  # [-]
+    spacing: float        # l0 [m]
+    viscosity: float      # ν [m²/s]
+    output_interval: float  # [s]
+
+    def dt(self, max_speed: float) -> float:
+        dt = self.dt_max
+        if max_speed > 0.0:
+            dt = min(dt, self.courant * self.spacing / max_speed)
+        if self.viscosity > 0.0:
+            dt = min(dt, self.viscous_number * self.spacing**2 / self.viscosity)
+        return dt
+
+
+@dataclass
+class RunStatistics:
+    steps: int = 0
+    wall_time: float = 0.0
+    ppe_iterations: list[int] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        it = np.asarray(self.ppe_iterations or [0])
+        return {"steps": self.steps, "wall_time_s": round(self.wall_time, 3),
+                "ppe_iterations_mean": float(it.mean()), "ppe_iterations_max": int(it.max())}
+
+
+class Simulation:
+    """One scene's physics and probes, advanced by ``step()``."""
+
+    def __init__(self, solver, probes: list[Probe], clock: Clock):
+        self.solver, self.probes, self.clock = solver, probes, clock
+        self.time = 0.0
+        self.step_count = 0
+        self.max_speed = solver.max_speed()
+        self.statistics = RunStatistics()
+
+    def step(self) -> StepStats:
+        dt = self.clock.dt(self.max_speed)
+        report = self.solver.step(dt)
+        self.time += dt
+        self.step_count += 1
+        self.max_speed = report.max_speed
+        self.statistics.ppe_iterations.append(report.ppe.iterations)
+        return StepStats(self.step_count, self.time, dt, report.ppe.iterations, report.ppe.residual,
+                         report.max_speed, self.solver.state.count)
+
+    def snapshot(self) -> Snapshot:
+        host = self.solver.state.to_host()
+        reading = ProbeReading(host["position"], host["velocity"], host["pressure"], host["kind"])
+        values = {p.name: np.asarray(p.measure(reading), dtype=np.float64) for p in self.probes}
+        return Snapshot(self.step_count, self.time, host["position"], host["velocity"], host["pressure"], values)
+
+    def run(self, recorder: Recorder, stop: float | None = None, max_steps: int | None = None) -> RunStatistics:
+        """Advance to ``stop`` (default the clock's) or ``max_steps``; exceptions propagate after the frame is kept."""
+        stop = self.clock.stop if stop is None else stop
+        interval = self.clock.output_interval
+        next_output = self.time
+        start = wallclock.perf_counter()
+        try:
+            while True:
+                if self.time >= next_output - 1e-12 * max(1.0, stop):
+                    recorder.record_frame(self.snapshot())
+                    next_output += interval
+                if self.time >= stop - 1e-12 * max(1.0, stop) or (max_steps is not None
+                                                                   and self.statistics.steps >= max_steps):
+                    break
+                recorder.record_step(self.step())
+                self.statistics.steps += 1
+        finally:
+            self.statistics.wall_time += wallclock.perf_counter() - start
+        return self.statistics
