@@ -123,14 +123,7 @@ class MPSSolver:
         s, st, nb, f = self.settings, self.state, self.neighbors, self.fields
         if self.steps > 0 and self.steps % s.reorder_interval == 0:
             self._rebuild_neighbors(reorder=True)
-        else:
-            self._ensure_neighbors()
-        E.predict(st, nb, f, dt)
-        if s.collision_distance > 0.0:
-            E.collide(st, nb, f, dt)
-        self._ensure_neighbors()
-        P.compute_number_density(st, nb, f)
-        unknowns = P.assemble(st, nb, f, dt)
+        unknowns = self.prepare_pressure_system(dt)
         result = self.pressure_solver.solve(f, st.p)
         if s.clip_negative_pressure:
             P.clip_negative(st)
@@ -165,3 +158,27 @@ class MPSSolver:
 
     def max_speed(self) -> float:
         return self.check_health()
+
+    def assembled_system(self):
+        """The PPE of the last step as (scipy CSR matrix A, rhs b) over all particles (identity rows for p = 0)."""
+        from scipy import sparse
+
+        f = self.fields
+        n = self.state.count
+        counts = f.row_count.to_numpy()
+        cols, vals = f.col.to_numpy(), f.val.to_numpy()
+        keep = np.arange(cols.shape[1])[None, :] < counts[:, None]
+        rows = np.repeat(np.arange(n), counts)
+        off = sparse.csr_matrix((vals[keep], (rows, cols[keep])), shape=(n, n))
+        return (off + sparse.diags(f.diag.to_numpy())).tocsr(), f.rhs.to_numpy().copy()
+
+    def prepare_pressure_system(self, dt: float) -> int:
+        """Run the step up to the assembled PPE (predict, collide, n*, flags, assemble) without solving it."""
+        s, st, nb, f = self.settings, self.state, self.neighbors, self.fields
+        self._ensure_neighbors()
+        E.predict(st, nb, f, dt)
+        if s.collision_distance > 0.0:
+            E.collide(st, nb, f, dt)
+        self._ensure_neighbors()
+        P.compute_number_density(st, nb, f)
+        return int(P.assemble(st, nb, f, dt))

@@ -1,0 +1,1 @@
+"""Shipped scene files, installed as the package data ``tidemmps.scenes``."""

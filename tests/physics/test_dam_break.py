@@ -1,0 +1,45 @@
+"""Dam break (scenes/dam_break.toml, Koshizuka & Oka 1996 geometry) against Martin & Moyce (1952), n² = 2.
+
+Front Z = x/L for T = t√(2g/L) ≤ 3 and column height h/2L for τ = t√(g/L) ≤ 3, after one common time shift
+``tol.DAM_BREAK_TIME_SHIFT_T`` (in T units) that accounts for the experiment's late release.
+"""
+
+import math
+
+import pytest
+
+from tidemmps.diagnostics.validation import dam_break_errors, read_reference
+from tidemmps.recorders import MemoryRecorder
+from tidemmps.scene import load_scene
+from tidemmps.scene.build import build_simulation
+from tests import tolerances as tol
+
+L = 0.146
+
+
+@pytest.fixture(scope="module")
+def record(scene_path, shared_data):
+    scene = load_scene(scene_path("dam_break"), ["output.interval=0.0025"])
+    rec = MemoryRecorder()
+    build_simulation(scene).run(rec)
+    t, front = rec.probe_series("front")
+    _, height = rec.probe_series("column_height")
+    g = scene.physics.gravity
+    shift = tol.DAM_BREAK_TIME_SHIFT_T / math.sqrt(2 * g / L)
+    _, front_ref = read_reference(shared_data / "martin_moyce_1952_n2_2_front_table.csv")
+    _, height_ref = read_reference(shared_data / "martin_moyce_1952_n2_2_height_table.csv")
+    return dam_break_errors(t, front[:, 0], height[:, 0], L, g, shift, front_ref, height_ref)
+
+
+def test_shift_is_within_the_allowed_release_delay():
+    assert 0.0 <= tol.DAM_BREAK_TIME_SHIFT_T <= 0.3
+
+
+def test_front_position_matches_martin_moyce(record):
+    assert len(record["front_T"]) >= 10
+    assert record["front_max_error"] < tol.DAM_BREAK_FRONT_REL, record["front_error"]
+
+
+def test_column_height_matches_martin_moyce(record):
+    assert len(record["height_tau"]) >= 10
+    assert record["height_max_error"] < tol.DAM_BREAK_HEIGHT_REL, record["height_error"]

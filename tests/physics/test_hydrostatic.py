@@ -1,0 +1,57 @@
+"""Still water (scenes/hydrostatic_tank.toml): pressure at depth, a steady free surface, no escapes."""
+
+import numpy as np
+import pytest
+
+from tidemmps.recorders import MemoryRecorder
+from tidemmps.scene import load_scene
+from tidemmps.scene.build import build_simulation
+from tests import tolerances as tol
+
+SETTLE = 0.5  # [s] discarded start: the column compresses under gravity and rings
+
+
+@pytest.fixture(scope="module")
+def tank(scene_path):
+    scene = load_scene(scene_path("hydrostatic_tank"))
+    sim = build_simulation(scene)
+    rec = MemoryRecorder()
+    sim.run(rec)
+    return scene, sim, rec
+
+
+def _after_settling(rec, name):
+    t, v = rec.probe_series(name)
+    keep = t >= SETTLE
+    return t[keep], v[keep, 0]
+
+
+def test_pressure_at_depth_is_hydrostatic(tank):
+    scene, _, rec = tank
+    fill = scene.fluid[0].z_max
+    rho_g = scene.physics.density * scene.physics.gravity
+    for probe in scene.probe:
+        if probe.kind != "pressure":
+            continue
+        _, p = _after_settling(rec, probe.name)
+        expected = rho_g * (fill - probe.z)
+        assert abs(p.mean() - expected) / expected < tol.HYDROSTATIC_PRESSURE_REL, (probe.name, p.mean(), expected)
+
+
+def test_free_surface_does_not_drift(tank):
+    scene, _, rec = tank
+    _, level = _after_settling(rec, "level")
+    fill = scene.fluid[0].z_max
+    assert np.all(np.abs(level - fill) < tol.FREE_SURFACE_DRIFT_L0 * scene.mps.particle_spacing)
+
+
+def test_no_particle_escapes_and_water_stays_still(tank):
+    scene, sim, rec = tank
+    assert rec.frames[-1].time == pytest.approx(scene.time.stop, abs=scene.time.dt)
+    host = sim.solver.state.to_host()
+    fluid = host["kind"] == 0
+    d = scene.domain
+    x, z = host["position"][fluid].T
+    assert np.all((x > d.x_min) & (x < d.x_max) & (z > d.z_min) & (z < d.z_max))
+    _, u = rec.probe_series("u_mid")
+    assert np.abs(u[rec.frame_times() >= SETTLE]).max() < tol.STILL_WATER_SPEED

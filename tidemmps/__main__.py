@@ -1,0 +1,3 @@
+from tidemmps.cli import main
+
+raise SystemExit(main())

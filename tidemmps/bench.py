@@ -1,0 +1,160 @@
+"""``tidemmps bench``: speed of the MPS step and of the PPE solvers, written as CSV and PNG charts.
+
+1. The shipped dam break at several resolutions L/l0: particle count (fluid + wall + dummy), steps, wall time,
+   particle-steps per second and mean PPE iterations, over ``steps`` steps after a warm-up (compilation and the
+   first, cold-started pressure solves are outside the timed region).
+2. The same assembled PPE (the finest resolution, after the warm-up) solved to the same relative tolerance from
+   p = 0 by the in-kernel CG, by ``scipy.sparse.linalg.cg`` with the same Jacobi preconditioner
+   (``OPENBLAS_NUM_THREADS=1``), and by a direct sparse LU (``scipy.sparse.linalg.spsolve``); best of 3.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tidemmps import runtime
+from tidemmps.cli import default_scene_path
+from tidemmps.scene import load_scene
+from tidemmps.scene.build import build_simulation
+
+L = 0.146  # dam-break column width [m]
+WARMUP_STEPS = 20
+REPEATS = 3
+
+
+def _dam_break(resolution: int):
+    return load_scene(default_scene_path(), [f"mps.particle_spacing={L / resolution!r}"])
+
+
+def bench_resolution(resolution: int, steps: int):
+    sim = build_simulation(_dam_break(resolution))
+    for _ in range(WARMUP_STEPS):
+        sim.step()
+    iterations = []
+    start = time.perf_counter()
+    for _ in range(steps):
+        iterations.append(sim.step().ppe_iterations)
+    wall = time.perf_counter() - start
+    n = sim.solver.state.count
+    return {"resolution": resolution, "particle_spacing_m": L / resolution, "particles": n,
+            "fluid_particles": sim.solver.counts()["fluid"], "steps": steps, "wall_time_s": wall,
+            "ms_per_step": 1e3 * wall / steps, "particle_steps_per_s": n * steps / wall,
+            "ppe_iterations_mean": float(np.mean(iterations)), "sim_time_s": sim.time}, sim
+
+
+def _best(fn, repeats=REPEATS):
+    best, out = np.inf, None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def bench_pressure_solvers(sim) -> list[dict]:
+    from scipy.sparse import linalg
+
+    solver = sim.solver
+    dt = sim.clock.dt(sim.max_speed)
+    solver.prepare_pressure_system(dt)
+    A, b = solver.assembled_system()
+    tol = solver.settings.solver_tolerance
+    cg = solver.pressure_solver if solver.settings.pressure_solver == "cg" else None
+    if cg is None:
+        from tidemmps.mps.pressure_solvers import ConjugateGradient
+        cg = ConjugateGradient(tol, solver.settings.solver_max_iterations)
+
+    def taichi_cg():
+        solver.state.p.fill(0.0)
+        return cg.solve(solver.fields, solver.state.p)
+
+    t_ti, result = _best(taichi_cg)
+    p_ti = solver.state.p.to_numpy()
+    inv_diag = 1.0 / A.diagonal()
+    M = linalg.LinearOperator(A.shape, matvec=lambda r: inv_diag * r)
+    counter = []
+
+    def scipy_cg():
+        counter.clear()
+        x, info = linalg.cg(A, b, rtol=tol, maxiter=100000, M=M, callback=lambda xk: counter.append(1))
+        return x
+
+    t_sp, p_sp = _best(scipy_cg)
+    t_lu, p_lu = _best(lambda: linalg.spsolve(A.tocsc(), b), repeats=1 if A.shape[0] > 30000 else REPEATS)
+    scale = np.linalg.norm(p_lu)
+
+    def row(name, t, p, iterations):
+        return {"solver": name, "rows": int(A.shape[0]), "nonzeros": int(A.nnz), "tolerance": tol,
+                "iterations": iterations, "time_s": t, "time_ratio_vs_taichi_cg": t / t_ti,
+                "error_vs_direct_rel": float(np.linalg.norm(p - p_lu) / scale)}
+
+    return [row("taichi_cg", t_ti, p_ti, result.iterations), row("scipy_cg", t_sp, p_sp, len(counter)),
+            row("scipy_spsolve", t_lu, p_lu, 0)]
+
+
+def _write_csv(path: Path, rows: list[dict]) -> Path:
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+def scaling_exponent(rows: list[dict]) -> float:
+    """Slope of log(time per step) against log(particle count)."""
+    n = np.log([r["particles"] for r in rows])
+    t = np.log([r["ms_per_step"] for r in rows])
+    return float(np.polyfit(n, t, 1)[0]) if len(rows) > 1 else float("nan")
+
+
+def _chart(path: Path, rows: list[dict], solvers: list[dict], exponent: float) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(15, 4.5))
+    n = [r["particles"] for r in rows]
+    a.loglog(n, [r["ms_per_step"] for r in rows], "o-")
+    a.set(xlabel="particles (fluid + wall + dummy)", ylabel="ms per step",
+          title=f"dam break: time per step ~ N^{exponent:.2f}")
+    b.semilogx(n, [r["particle_steps_per_s"] for r in rows], "o-")
+    b.axhline(3e5, color="grey", ls="--", label="target 300 000")
+    b.set(xlabel="particles", ylabel="particle-steps / s", title="throughput")
+    b.legend()
+    c.bar([s["solver"] for s in solvers], [s["time_s"] * 1e3 for s in solvers])
+    c.set(ylabel="ms per solve", title=f"PPE, {solvers[0]['rows']} rows, tol {solvers[0]['tolerance']:g}")
+    c.set_yscale("log")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def run_bench(out_dir: Path, resolutions: list[int], steps: int, threads: int = 0) -> list[Path]:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    runtime.init("cpu", "f64", threads)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows, sim = [], None
+    for resolution in sorted(resolutions):
+        row, sim = bench_resolution(resolution, steps)
+        rows.append(row)
+        print(f"L/{resolution}: {row['particles']} particles, {row['ms_per_step']:.1f} ms/step, "
+              f"{row['particle_steps_per_s']:.0f} particle-steps/s, {row['ppe_iterations_mean']:.0f} PPE iterations",
+              flush=True)
+    solvers = bench_pressure_solvers(sim)
+    for s in solvers:
+        print(f"PPE {s['solver']}: {s['time_s'] * 1e3:.1f} ms, {s['iterations']} iterations, "
+              f"{s['time_ratio_vs_taichi_cg']:.2f}x the in-kernel CG time, error {s['error_vs_direct_rel']:.1e}")
+    exponent = scaling_exponent(rows)
+    print(f"time per step grows as N^{exponent:.2f}")
+    for r in rows:
+        r["scaling_exponent"] = exponent
+    return [_write_csv(out_dir / "bench_mps.csv", rows), _write_csv(out_dir / "bench_ppe.csv", solvers),
+            _chart(out_dir / "bench.png", rows, solvers, exponent)]

@@ -1,0 +1,126 @@
+"""Command line: ``tidemmps run | check | view | bench``.
+
+Bad input ends with one line on stderr naming the file and key, and exit status 2; a run that had to stop
+(NaN, escape, solver divergence) ends with one line saying what, where and what to change, exit status 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from importlib import resources
+from pathlib import Path
+
+from tidemmps.errors import SceneError, TidemmpsError
+
+DEFAULT_SCENE = "dam_break.toml"
+
+
+def default_scene_path() -> Path:
+    """The built-in default scene, shipped in the package as ``tidemmps.scenes``."""
+    return Path(str(resources.files("tidemmps.scenes") / DEFAULT_SCENE))
+
+
+def _scene_arguments(p: argparse.ArgumentParser, optional: bool) -> None:
+    if optional:
+        p.add_argument("scene", nargs="?", help=f"scene TOML file (default: built-in {DEFAULT_SCENE})")
+    else:
+        p.add_argument("scene", help="scene TOML file")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="TABLE.KEY=VALUE",
+                   help="override a scene key (repeatable), e.g. --set time.stop=0.2")
+
+
+def _runtime_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--arch", default="cpu", choices=["cpu", "cuda", "vulkan", "metal", "gpu"],
+                   help="Taichi backend (default cpu)")
+    p.add_argument("--precision", default="f64", choices=["f64", "f32"], help="floating point (default f64)")
+    p.add_argument("--threads", type=int, default=0, help="CPU threads (default: all cores)")
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="tidemmps", description=__doc__.splitlines()[0])
+    sub = top.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scene and record it (run.h5, run.rrd, run.json)")
+    _scene_arguments(run, optional=True)
+    _runtime_arguments(run)
+    run.add_argument("--out", type=Path, help="output folder (default: a new folder under recordings/)")
+    run.add_argument("--live", action="store_true", help="also stream to a rerun viewer on 127.0.0.1:9876")
+    run.add_argument("--quiet", action="store_true", help="no progress output")
+    check = sub.add_parser("check", help="validate a scene and print what it would build, without running it")
+    _scene_arguments(check, optional=False)
+    view = sub.add_parser("view", help="open a run (folder or .rrd) in the rerun viewer")
+    view.add_argument("run", type=Path)
+    bench = sub.add_parser("bench", help="measure speed: dam break at several resolutions, PPE solvers")
+    bench.add_argument("--out", type=Path, default=Path("recordings/bench"), help="folder for CSV and PNG")
+    bench.add_argument("--resolutions", type=int, nargs="+", default=[20, 40, 80],
+                       help="dam-break resolutions L/l0 (default 20 40 80)")
+    bench.add_argument("--steps", type=int, default=60, help="timed steps per resolution after warm-up")
+    bench.add_argument("--threads", type=int, default=0, help="CPU threads (default: all cores)")
+    return top
+
+
+def _load(args):
+    from tidemmps.scene import load_scene
+
+    path = Path(args.scene) if args.scene else default_scene_path()
+    return load_scene(path, args.overrides)
+
+
+def cmd_run(args) -> int:
+    scene = _load(args)
+    from tidemmps.run import run_scene
+
+    summary = run_scene(scene, args.out, live=args.live, progress=not args.quiet, arch=args.arch,
+                        precision=args.precision, threads=args.threads)
+    print(f"{summary['status']}: {summary['steps']} steps, {summary['sim_time_s']:.4g} s simulated in "
+          f"{summary['wall_time_s']:.1f} s; recording in {summary['out_dir']}")
+    return 0
+
+
+def cmd_check(args) -> int:
+    scene = _load(args)
+    from tidemmps.scene.build import describe
+
+    info = describe(scene)
+    c = info["particles"]
+    print(f"scene {info['scene']}: valid")
+    print(f"  particles: {c['fluid']} fluid, {c['wall']} wall, {c['dummy']} dummy ({c['total']} total)")
+    print(f"  spacing l0 = {info['particle_spacing_m']:.5g} m; n0 = {info['n0_density']:.4f} (density radius), "
+          f"{info['n0_laplacian']:.4f} (Laplacian radius); lambda = {info['lambda_over_l0_sq']:.4f} l0^2")
+    print(f"  dt_max = {info['dt_max_s']:.3g} s; at the free-fall speed {info['reference_speed_m_s']:.3g} m/s: "
+          f"dt = {info['dt_at_reference_speed_s']:.3g} s, Courant {info['courant_at_dt']:.3g} "
+          f"(at dt_max {info['courant_at_dt_max']:.3g}), viscous number {info['viscous_number_at_dt']:.3g}")
+    print(f"  pressure solver {info['pressure_solver']}, tolerance {info['solver_tolerance']:g}")
+    return 0
+
+
+def cmd_view(args) -> int:
+    import subprocess
+
+    path = args.run / "run.rrd" if args.run.is_dir() else args.run
+    if not path.is_file():
+        raise SceneError(str(path), "", "no recording here (expected a run folder or a .rrd file)")
+    return subprocess.call([sys.executable, "-m", "rerun", "--bind", "127.0.0.1", str(path)])
+
+
+def cmd_bench(args) -> int:
+    from tidemmps.bench import run_bench
+
+    for path in run_bench(args.out, args.resolutions, args.steps, args.threads):
+        print(f"wrote {path}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    command = {"run": cmd_run, "check": cmd_check, "view": cmd_view, "bench": cmd_bench}[args.command]
+    try:
+        return command(args)
+    except TidemmpsError as exc:
+        print(f"tidemmps: {exc}", file=sys.stderr)
+        return exc.exit_status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

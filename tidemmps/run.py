@@ -1,0 +1,107 @@
+"""A recorded run: output folder, resolved scene, recorders, the time loop, and ``run.json``.
+
+Whatever happens, every file the run opened is closed and readable, and ``run.json`` states how it ended.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import platform
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from tidemmps import __version__, runtime
+from tidemmps.errors import SimulationError
+from tidemmps.recorders import RecorderSet, open_recorders
+from tidemmps.recorders.base import ProbeSpec, RunInfo
+from tidemmps.scene import resolved_toml, write_resolved
+from tidemmps.scene.build import build_particle_set, build_simulation, pressure_color_max
+
+RECORDINGS = Path("recordings")
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=Path(__file__).parent,
+                             capture_output=True, text=True, timeout=5)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def versions() -> dict[str, str]:
+    import h5py
+    import scipy
+    import taichi
+
+    try:
+        import rerun
+        rerun_version = rerun.__version__
+    except ImportError:  # pragma: no cover
+        rerun_version = "missing"
+    return {"tidemmps": __version__, "git_commit": git_commit(), "python": platform.python_version(),
+            "taichi": ".".join(map(str, taichi.__version__)), "numpy": np.__version__, "scipy": scipy.__version__,
+            "h5py": h5py.__version__, "rerun_sdk": rerun_version}
+
+
+def default_out_dir(scene_name: str) -> Path:
+    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    path = RECORDINGS / f"{scene_name}-{stamp}"
+    k = 1
+    while path.exists():
+        path = RECORDINGS / f"{scene_name}-{stamp}-{k}"
+        k += 1
+    return path
+
+
+def run_info(scene, particles, probes) -> RunInfo:
+    d = scene.domain
+    return RunInfo(
+        app_id="tidemmps", run_name=scene.name or "scene", scene_text=resolved_toml(scene),
+        package_version=__version__, git_commit=git_commit(), particle_kind=particles.kind.astype(np.int8),
+        initial_position=particles.position, particle_spacing=scene.mps.particle_spacing,
+        domain=(d.x_min, d.x_max, d.z_min, d.z_max), pressure_color_max=pressure_color_max(scene, particles),
+        probes=tuple(ProbeSpec(p.name, p.kind, p.units, p.components) for p in probes),
+        store_particles=scene.output.particles)
+
+
+def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progress: bool = True,
+              arch: str = "cpu", precision: str = "f64", threads: int = 0) -> dict:
+    """Run ``scene`` into ``out_dir`` and return the summary written to ``run.json``.
+
+    A ``SimulationError`` ends the run with status "failed: …" (files closed, summary written) and is re-raised.
+    """
+    out_dir = Path(out_dir) if out_dir is not None else default_out_dir(scene.name or "scene")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_resolved(scene, out_dir / "scene.resolved.toml")
+    config = runtime.init(arch, precision, threads)
+    particles = build_particle_set(scene)
+    simulation = build_simulation(scene, particles)
+    recorders = RecorderSet(open_recorders(out_dir, run_info(scene, particles, simulation.probes),
+                                           rerun=scene.output.rerun, hdf5=scene.output.hdf5, live=live,
+                                           progress=progress, stop_time=scene.time.stop))
+    status, error = "completed", None
+    try:
+        simulation.run(recorders)
+    except SimulationError as exc:
+        status, error = f"failed: {exc}", exc
+    except KeyboardInterrupt as exc:
+        status, error = "interrupted", exc
+    finally:
+        recorders.close(status)
+        summary = {
+            "status": status, "scene": scene.name, "out_dir": str(out_dir),
+            "sim_time_s": simulation.time, **simulation.statistics.summary(),
+            "particle_counts": simulation.solver.counts(),
+            "particle_steps_per_s": (simulation.statistics.steps * particles.count
+                                     / max(simulation.statistics.wall_time, 1e-9)),
+            "neighbor_builds": simulation.solver.neighbor_builds,
+            "arch": config.arch, "precision": config.precision, "versions": versions(),
+        }
+        (out_dir / "run.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if error is not None:
+        raise error
+    return summary
