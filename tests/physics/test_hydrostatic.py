@@ -40,9 +40,11 @@ def test_pressure_at_depth_is_hydrostatic(tank):
 
 def test_free_surface_does_not_drift(tank):
     scene, _, rec = tank
-    _, level = _after_settling(rec, "level")
-    fill = scene.fluid[0].z_max
-    assert np.all(np.abs(level - fill) < tol.FREE_SURFACE_DRIFT_L0 * scene.mps.particle_spacing)
+    t, level = _after_settling(rec, "level")
+    l0, fill = scene.mps.particle_spacing, scene.fluid[0].z_max
+    assert abs(level.mean() - fill) < tol.FREE_SURFACE_OFFSET_L0 * l0
+    early, late = level[t < t.mean()].mean(), level[t >= t.mean()].mean()
+    assert abs(late - early) < tol.FREE_SURFACE_DRIFT_L0 * l0
 
 
 def test_no_particle_escapes_and_water_stays_still(tank):

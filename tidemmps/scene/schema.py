@@ -109,7 +109,7 @@ class MPSConfig(SceneModel):
         0.2, gt=0, le=1, description="gamma_r multiplying the number-density source term [-] (0.2: Koshizuka-group teaching code; 1: KO96, noisier)."
     )
     gradient: Literal["ko96", "cmps"] = Field(
-        "ko96", description="Pressure gradient model: Koshizuka-Oka 1996 or corrected (CMPS)."
+        "ko96", description="Pressure gradient: 'ko96' (KO98 p-hat form) or 'cmps' (Khayyer & Gotoh 2008; see docs/mps.md)."
     )
     collision_distance: float = Field(
         0.5, ge=0, lt=1, description="Collision model distance as a fraction of l0 [-]; 0 disables it."
