@@ -1,0 +1,33 @@
+"""Every numerical tolerance of the tests, named once with the reason for its size.
+
+A test body compares against one of these names, never against a bare number.
+"""
+
+# --- round-off ------------------------------------------------------------------------------------------
+LATTICE_EXACT_REL = 1e-10  # operators on a perfect lattice are exact up to round-off (f64, sums of ~30 terms)
+HOST_KERNEL_REL = 1e-12  # a Taichi kernel and a NumPy re-evaluation of the same sum differ only by summation order
+POSITION_ON_LATTICE_ABS = 1e-9  # [spacings] lattice sites are origin + (i + 1/2) l0, rounded once in f64
+NEIGHBOR_RADIUS_TIE_REL = 1e-12  # a pair this close to the list radius may fall either side of |d| < r in f64
+
+# --- published reference values -------------------------------------------------------------------------
+PHYSICS_TABLE_ABS = 1e-4  # physics.md §1.1 prints n0, λ/l0² and 2d/(λ n0) l0² to four decimals
+
+# --- pressure solvers -----------------------------------------------------------------------------------
+CG_TOLERANCE = 1e-12  # issue 2: in-kernel CG driven to a residual this small ...
+CG_VS_DIRECT_REL = 1e-8  # issue 2: ... equals a scipy direct solve (κ(A) ~ 3e2 on the coarse dam break)
+JACOBI_TOLERANCE = 1e-6  # the default mps.solver_tolerance; Jacobi reaches it in ~2000 sweeps at L/20
+# ‖x − x*‖₂ ≤ ‖b − A x‖₂ / λ_min(A) holds exactly for an SPD matrix; this slack covers the eigensolver's
+# round-off in λ_min and nothing else.
+SPD_ERROR_BOUND_SLACK_REL = 1e-6
+SOLVER_RESIDUAL_REPORT_REL = 1e-6  # the solver's reported ‖r‖/‖b‖ against NumPy's, both in f64
+
+# --- physics against analytic and measured references (issue 2) ---------------------------------------
+HYDROSTATIC_PRESSURE_REL = 0.02  # issue 2: time-mean pressure at depth within 2 % of ρ g depth after settling
+FREE_SURFACE_OFFSET_L0 = 1.0  # [l0] time-mean still-water level within one spacing of the fill height
+FREE_SURFACE_DRIFT_L0 = 0.25  # [l0] "no drift": mean level of the second half vs the first half of the record
+STILL_WATER_SPEED = 0.15  # [m/s] largest spurious mean velocity at mid-depth (KO96 noise; g·dt·100 scale)
+DAM_BREAK_FRONT_REL = 0.10  # issue 2: front Z = x/L within 10 % of Martin & Moyce (1952) for T ≤ 3
+DAM_BREAK_HEIGHT_REL = 0.08  # issue 2: column height h/2L within 8 % for τ ≤ 3
+# One common time shift, in T = t√(2g/L) units, added to the model time for both comparisons (the experiment's
+# release delays its start; issue 2 allows ΔT ≤ 0.3). Chosen once from the front record at L/40, not per test.
+DAM_BREAK_TIME_SHIFT_T = 0.2

@@ -1,0 +1,305 @@
+"""MPS operators on the initial lattice of real scenes: n0 and λ against physics.md §1.1, number density, the
+PPE Laplacian (exact for quadratic fields in the interior), the pressure gradient (KO96 exact for linear fields)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from conftest import build_scene, load_named_scene
+from tolerances import HOST_KERNEL_REL, LATTICE_EXACT_REL, PHYSICS_TABLE_ABS
+from tidemmps.mps import kernels_explicit as E
+from tidemmps.mps import kernels_ppe as P
+from tidemmps.mps.lattice_constants import lattice_constants
+from tidemmps.mps.operators import DUMMY, EXCLUDED, FLUID, SURFACE, UNKNOWN
+from tidemmps.scene.build import build_simulation
+
+SPACING = 0.01  # [m]
+BOX = 0.4  # [m] side of the enclosed water square: 40 × 40 particles
+DT = 1.0e-3  # [s]
+DENSITY = 1000.0  # [kg/m³], the scene default
+SEED = 7
+
+
+# --- n0 and λ ----------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "radius, neighbours, n0, lam_over_l0_sq, lap_coef_l0_sq",
+    [(2.1, 12, 6.5397, 1.3884, 0.4406), (3.1, 28, 18.9764, 2.4485, 0.0861), (4.0, 44, 35.6092, 3.7071, 0.0303)],
+)
+@pytest.mark.parametrize("l0", [1.0, 0.00365])
+def test_lattice_constants_match_the_physics_table(radius, neighbours, n0, lam_over_l0_sq, lap_coef_l0_sq, l0):
+    c = lattice_constants(radius, l0)
+    assert c.neighbours == neighbours
+    assert c.re == pytest.approx(radius * l0, rel=LATTICE_EXACT_REL)
+    assert c.n0 == pytest.approx(n0, abs=PHYSICS_TABLE_ABS)
+    assert c.lam / l0**2 == pytest.approx(lam_over_l0_sq, abs=PHYSICS_TABLE_ABS)
+    assert 2 * 2 / (c.lam * c.n0) * l0**2 == pytest.approx(lap_coef_l0_sq, abs=PHYSICS_TABLE_ABS)
+
+
+# --- scenes ------------------------------------------------------------------------------------------------
+def enclosed_box_scene(gradient: str):
+    """A 40 × 40 water square closed by walls on all four sides: no free surface, every fluid particle full.
+
+    Zero gravity and zero compressibility: the prepare step moves nothing and A is the bare Laplacian.
+    """
+    return build_scene(
+        overrides=[f"mps.gradient={gradient}"],
+        domain={"x_min": 0.0, "x_max": BOX, "z_min": 0.0, "z_max": BOX},
+        physics={"gravity": 0.0},
+        mps={"particle_spacing": SPACING, "compressibility": 0.0},
+        fluid=[{"kind": "box", "x_min": 0.0, "x_max": BOX, "z_min": 0.0, "z_max": BOX}],
+        wall=[{"kind": "polyline", "points": [[0.0, BOX], [0.0, 0.0], [BOX, 0.0], [BOX, BOX], [0.0, BOX]]}],
+    )
+
+
+class Prepared:
+    """A solver whose PPE is assembled on the initial lattice, with host copies of its state and system."""
+
+    def __init__(self, scene):
+        self.solver = build_simulation(scene).solver
+        s = self.solver
+        self.x0 = s.state.x.to_numpy().copy()
+        s.prepare_pressure_system(DT)
+        self.x = s.state.x.to_numpy().copy()
+        self.kind = s.state.kind.to_numpy()
+        self.flag = s.fields.flag.to_numpy()
+        self.number_density = s.fields.number_density.to_numpy()
+        self.A, self.b = s.assembled_system()
+
+    def restore(self) -> None:
+        """Put back positions, zero velocity and pressure (after a test ran ``correct``)."""
+        s = self.solver
+        s.state.x.from_numpy(self.x)
+        s.state.v.fill(0.0)
+        s.state.p.fill(0.0)
+
+
+_prepared: dict[str, Prepared] = {}
+
+
+@pytest.fixture(scope="module", params=["ko96", "cmps"])
+def box(request) -> Prepared:
+    if request.param not in _prepared:
+        _prepared[request.param] = Prepared(enclosed_box_scene(request.param))
+    return _prepared[request.param]
+
+
+@pytest.fixture(scope="module")
+def ko96_box() -> Prepared:
+    if "ko96" not in _prepared:
+        _prepared["ko96"] = Prepared(enclosed_box_scene("ko96"))
+    return _prepared["ko96"]
+
+
+def pairs_within(x: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(i, j, |x_j − x_i|) for every ordered pair i ≠ j closer than ``radius`` (brute force through a k-d tree)."""
+    tree = cKDTree(x)
+    pairs = tree.query_pairs(radius, output_type="ndarray")
+    i = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    j = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    d = np.linalg.norm(x[j] - x[i], axis=1)
+    keep = d < radius
+    return i[keep], j[keep], d[keep]
+
+
+def weight(r: np.ndarray, re: float) -> np.ndarray:
+    return np.where((r > 0) & (r < re), re / np.maximum(r, 1e-300) - 1.0, 0.0)
+
+
+def test_prepare_step_moved_nothing(box):
+    """Guard on the fixture: zero gravity and zero velocity leave the lattice where it was."""
+    np.testing.assert_array_equal(box.x, box.x0)
+
+
+# --- number density and surface flags ---------------------------------------------------------------------
+def test_number_density_is_n0_for_every_fluid_particle_of_the_enclosed_box(ko96_box):
+    b = ko96_box
+    n0 = b.solver.const_n.n0
+    fluid = b.kind == FLUID
+    assert fluid.sum() == round(BOX / SPACING) ** 2
+    np.testing.assert_allclose(b.number_density[fluid], n0, rtol=LATTICE_EXACT_REL, atol=0)
+    assert np.all(b.flag[fluid] == UNKNOWN)
+    assert np.all(b.flag[b.kind == DUMMY] == EXCLUDED)
+
+
+def test_number_density_equals_the_host_sum_for_every_particle(ko96_box):
+    b = ko96_box
+    re = b.solver.const_n.re
+    i, j, d = pairs_within(b.x, re)
+    expected = np.bincount(i, weights=weight(d, re), minlength=len(b.x))
+    np.testing.assert_allclose(b.number_density, expected, rtol=HOST_KERNEL_REL, atol=0)
+
+
+@pytest.fixture(scope="module")
+def dam_break_lattice():
+    """The coarse dam break's initial lattice with n* and flags computed on it (no predictor step)."""
+    scene = load_named_scene("dam_break", ["mps.particle_spacing=0.0073"])
+    s = build_simulation(scene).solver
+    P.compute_number_density(s.state, s.neighbors, s.fields)
+    return scene, s.state.x.to_numpy(), s.state.kind.to_numpy(), s.fields.number_density.to_numpy(), \
+        s.fields.flag.to_numpy(), s.const_n
+
+
+def test_dam_break_interior_density_is_n0_and_only_the_free_edges_are_surface(dam_break_lattice):
+    scene, x, kind, n, flag, cn = dam_break_lattice
+    l0 = scene.mps.particle_spacing
+    region = scene.fluid[0]
+    fluid = kind == FLUID
+    full = fluid & (x[:, 0] + cn.re < region.x_max) & (x[:, 1] + cn.re < region.z_max)
+    assert full.sum() == (round(region.x_max / l0) - 2) * (round(region.z_max / l0) - 2)
+    np.testing.assert_allclose(n[full], cn.n0, rtol=LATTICE_EXACT_REL, atol=0)
+    # the top row and the right column of the column of water (n*/n0 ≈ 0.68) are free surface; the second row
+    # from the top misses one site at 2 l0 (n*/n0 ≈ 0.992 > β) and is not
+    edge = fluid & ((x[:, 0] > region.x_max - l0) | (x[:, 1] > region.z_max - l0))
+    assert np.all(flag[edge] == SURFACE)
+    assert np.all(flag[fluid & ~edge] == UNKNOWN)
+
+
+# --- Laplacian (the PPE operator with α_c = 0) ------------------------------------------------------------
+def full_laplacian_rows(b: Prepared) -> np.ndarray:
+    """Fluid rows whose whole r_e,l lattice disc is present, non-dummy and unknown (so A holds all of it)."""
+    cl = b.solver.const_l
+    i, j, _ = pairs_within(b.x, cl.re)
+    usable = (b.kind[j] != DUMMY) & (b.flag[j] == UNKNOWN)
+    count = np.bincount(i[usable], minlength=len(b.x))
+    spoiled = np.bincount(i[~usable], minlength=len(b.x)) > 0
+    return np.flatnonzero((b.kind == FLUID) & (b.flag == UNKNOWN) & (count == cl.neighbours) & ~spoiled)
+
+
+def test_full_rows_are_the_interior(ko96_box):
+    """Guard: only the outermost fluid ring sees a dummy (at exactly 3 l0 < r_e,l); all other rows are full."""
+    rows = full_laplacian_rows(ko96_box)
+    assert len(rows) == (round(BOX / SPACING) - 2) ** 2
+    row_count = ko96_box.solver.fields.row_count.to_numpy()
+    assert np.all(row_count[rows] == ko96_box.solver.const_l.neighbours)
+
+
+def test_full_rows_have_the_lattice_diagonal(ko96_box):
+    """With α_c = 0 the diagonal is a Σ w = (2d/(λ n0)) n0 = 4/λ."""
+    b = ko96_box
+    rows = full_laplacian_rows(b)
+    diag = b.A.diagonal()[rows]
+    np.testing.assert_allclose(diag, 4.0 / b.solver.const_l.lam, rtol=LATTICE_EXACT_REL, atol=0)
+
+
+@pytest.mark.parametrize(
+    "field, laplacian",
+    [
+        (lambda x, z: x**2 + 2 * z**2 + x * z, 6.0),
+        (lambda x, z: x**2 - z**2, 0.0),
+        (lambda x, z: 3 * x - 5 * z + 7, 0.0),
+    ],
+    ids=["x2+2z2+xz", "x2-z2", "linear"],
+)
+def test_laplacian_of_a_quadratic_is_exact_in_the_interior(ko96_box, field, laplacian):
+    """A is −⟨∇²⟩ on unknown rows (α_c = 0): (A p)_i = −∇²p exactly on the lattice for quadratic p."""
+    b = ko96_box
+    rows = full_laplacian_rows(b)
+    p = field(b.x[:, 0], b.x[:, 1])
+    got = (b.A @ p)[rows]
+    scale = (abs(b.A) @ np.abs(p))[rows]  # size of the terms that cancel: round-off is relative to this
+    error = np.abs(got + laplacian)
+    worst = np.argmax(error / scale)
+    assert np.all(error <= LATTICE_EXACT_REL * scale), (
+        f"row {rows[worst]} at {b.x[rows[worst]]}: (A p) = {got[worst]:.12g}, expected {-laplacian:g}")
+
+
+# --- pressure gradient ----------------------------------------------------------------------------------
+def run_correction(b: Prepared, p: np.ndarray) -> np.ndarray:
+    """Write p, run p̂ and the correction from zero velocity; return Δu of every particle and restore the state."""
+    s = b.solver
+    try:
+        s.state.x.from_numpy(b.x)
+        s.state.v.fill(0.0)
+        s.state.p.from_numpy(p)
+        E.compute_minimum_pressure(s.state, s.neighbors, s.fields)
+        E.correct(s.state, s.neighbors, s.fields, DT)
+        return s.state.v.to_numpy()
+    finally:
+        b.restore()
+
+
+def host_velocity_change(b: Prepared, p: np.ndarray, cmps: bool) -> np.ndarray:
+    """−Δt/ρ ⟨∇p⟩_i for fluid particles by physics.md §1.2 (KO96 with p̂) or §2.1 (CMPS), on the host."""
+    cn = b.solver.const_n
+    non_dummy = b.kind != DUMMY
+    i, j, d = pairs_within(b.x, cn.re)
+    keep = non_dummy[j]
+    i, j, d = i[keep], j[keep], d[keep]
+    p_min = p.copy()
+    np.minimum.at(p_min, i, p[j])
+    dp = p[j] - p_min[i]
+    if cmps:
+        dp = p[i] + p[j] - p_min[i] - p_min[j]
+    rij = b.x[j] - b.x[i]
+    terms = (dp * weight(d, cn.re) / d**2)[:, None] * rij
+    grad = np.zeros_like(b.x)
+    np.add.at(grad, i, terms)
+    dv = -DT / DENSITY * (2.0 / cn.n0) * grad
+    dv[b.kind != FLUID] = 0.0
+    return dv
+
+
+def test_gradient_scheme_comes_from_the_scene(box):
+    scheme = box.solver.settings.gradient
+    assert box.solver.fields.const[None].cmps == int(scheme == "cmps")
+
+
+def test_gradient_kernel_equals_the_documented_formula(box):
+    """On a non-linear, noisy pressure both schemes equal a host evaluation of their formula, particle by particle."""
+    rng = np.random.default_rng(SEED)
+    x, z = box.x[:, 0], box.x[:, 1]
+    p = 1e4 * (x**2 + 2 * z**2 + x * z) + 50.0 * rng.standard_normal(len(x))
+    dv = run_correction(box, p)
+    expected = host_velocity_change(box, p, cmps=box.solver.settings.gradient == "cmps")
+    scale = np.abs(expected).max()
+    assert scale > 0
+    np.testing.assert_allclose(dv, expected, rtol=0, atol=HOST_KERNEL_REL * scale)
+
+
+LINEAR_GRADIENT = np.array([3.0, -5.0])  # ∇p [Pa/m] of p = 3 x − 5 z + 7
+
+
+def linear_pressure(x: np.ndarray) -> np.ndarray:
+    return LINEAR_GRADIENT[0] * x[:, 0] + LINEAR_GRADIENT[1] * x[:, 1] + 7.0
+
+
+def test_ko96_gradient_of_a_linear_field_is_exact(ko96_box):
+    """Every fluid particle of the enclosed box has its whole r_e,n disc in fluid or WALL (the first dummy is
+    3 l0 away), so the KO96 gradient with p̂ is exact: Δu = −Δt/ρ ∇p, walls included in the sum."""
+    b = ko96_box
+    dv = run_correction(b, linear_pressure(b.x))
+    fluid = b.kind == FLUID
+    expected = -DT / DENSITY * LINEAR_GRADIENT
+    scale = np.abs(expected).max()
+    np.testing.assert_allclose(dv[fluid], np.broadcast_to(expected, dv[fluid].shape), rtol=0,
+                               atol=LATTICE_EXACT_REL * scale)
+    np.testing.assert_array_equal(dv[~fluid], 0.0)
+
+
+@pytest.fixture(scope="module")
+def cmps_box() -> Prepared:
+    if "cmps" not in _prepared:
+        _prepared["cmps"] = Prepared(enclosed_box_scene("cmps"))
+    return _prepared["cmps"]
+
+
+def test_cmps_gradient_of_a_linear_field_vanishes_in_the_interior(cmps_box):
+    """Khayyer & Gotoh's pair term (p_i + p_j) − (p̂_i + p̂_j) (physics.md §2.1) with p̂ the neighbourhood minimum:
+    for linear p, p − p̂ is the same constant M at every particle whose neighbours all have full discs, so the
+    antisymmetric sum of 2M r_ij w / r² vanishes on the lattice — CMPS is *not* exact for a linear pressure.
+    This pins that property; particles within 2 r_e,n of the walls (where p̂ of a WALL misses its dummies) do move.
+    """
+    b = cmps_box
+    dv = run_correction(b, linear_pressure(b.x))
+    cn = b.solver.const_n
+    tree = cKDTree(b.x[b.kind != FLUID])
+    to_solid, _ = tree.query(b.x)
+    fluid = b.kind == FLUID
+    interior = fluid & (to_solid > 2 * cn.re)
+    near_wall = fluid & ~interior
+    scale = DT / DENSITY * np.abs(LINEAR_GRADIENT).max()
+    assert interior.sum() > 1000
+    np.testing.assert_allclose(dv[interior], 0.0, rtol=0, atol=LATTICE_EXACT_REL * scale)
+    assert np.abs(dv[near_wall]).max() > LATTICE_EXACT_REL * scale  # well above round-off: ~0.5 scale
