@@ -28,13 +28,16 @@ def _after_settling(rec, name):
 
 def test_pressure_at_depth_is_hydrostatic(tank):
     scene, _, rec = tank
-    fill = scene.fluid[0].z_max
+    # Depth is measured from the Dirichlet line p = 0: the centres of the top particle row, half a spacing
+    # below the fill height (the particle-extent surface). Against the fill height itself the model reads
+    # about l0/(2 depth) low (2.5 % at mid-depth) by construction, whatever the solver.
+    surface = scene.fluid[0].z_max - 0.5 * scene.mps.particle_spacing
     rho_g = scene.physics.density * scene.physics.gravity
     for probe in scene.probe:
         if probe.kind != "pressure":
             continue
         _, p = _after_settling(rec, probe.name)
-        expected = rho_g * (fill - probe.z)
+        expected = rho_g * (surface - probe.z)
         assert abs(p.mean() - expected) / expected < tol.HYDROSTATIC_PRESSURE_REL, (probe.name, p.mean(), expected)
 
 

@@ -52,7 +52,7 @@ def test_resolved_scene_loads_back_identically(run_dir):
 def test_hdf5_layout(run_dir):
     with h5py.File(run_dir / "run.h5", "r") as f:
         frames = f["time"].shape[0]
-        assert frames == 4  # t = 0, 0.01, 0.02, 0.03
+        assert frames == 4  # t = 0, 0.01, 0.02, 0.03 (interval set on the command line)
         n = f["particles/kind"].shape[0]
         assert f["particles/position"].shape == (frames, n, 2)
         assert f["particles/velocity"].shape == (frames, n, 2)

@@ -25,10 +25,11 @@ class SolveResult:
 
 def _not_converged(name: str, iterations: int, residual: float, tolerance: float) -> PressureSolverError:
     what = "diverged" if not math.isfinite(residual) or residual > 1e3 else "did not converge"
+    switch = ', use mps.pressure_solver="cg"' if name != "cg" else ""
     return PressureSolverError(
         f"pressure solver ({name}) {what}: relative residual {residual:.3g} after {iterations} iterations "
-        f"(tolerance {tolerance:g}); raise mps.solver_max_iterations, loosen mps.solver_tolerance, "
-        "use mps.pressure_solver=\"cg\", or set mps.compressibility > 0 if water is trapped without a free surface")
+        f"(tolerance {tolerance:g}); raise mps.solver_max_iterations, loosen mps.solver_tolerance{switch}, "
+        "or set mps.compressibility > 0 if water is trapped without a free surface")
 
 
 class ConjugateGradient:
@@ -70,9 +71,10 @@ class Jacobi:
         while rr > self.tolerance**2 * bb:
             if iterations >= self.max_iterations or not math.isfinite(rr):
                 raise _not_converged(self.name, iterations, math.sqrt(rr / bb), self.tolerance)
-            for _ in range(self.check_interval):
+            sweeps = min(self.check_interval, self.max_iterations - iterations)
+            for _ in range(sweeps):
                 K.jacobi_sweep(fields, x, self.relaxation)
-            iterations += self.check_interval
+            iterations += sweeps
             rr = K.residual_norms(fields, x)[0]
         return SolveResult(iterations, math.sqrt(rr / bb))
 
