@@ -7,7 +7,8 @@ kinds ``FLUID = 0``, ``WALL = 1``, ``DUMMY = 2``; surface flags ``UNKNOWN = 0`` 
 
 import taichi as ti
 
-FLUID, WALL, DUMMY = 0, 1, 2
+from tidemmps.geometry.lattice import DUMMY, FLUID, WALL  # noqa: F401  (one definition of the kind codes)
+
 UNKNOWN, SURFACE, EXCLUDED = 0, 1, 2
 
 
