@@ -19,6 +19,7 @@ import numpy as np
 
 from tidemmps import runtime
 from tidemmps.cli import default_scene_path
+from tidemmps.mps.pressure_solvers import ConjugateGradient
 from tidemmps.scene import load_scene
 from tidemmps.scene.build import build_simulation
 
@@ -64,10 +65,7 @@ def bench_pressure_solvers(sim) -> list[dict]:
     solver.prepare_pressure_system(dt)
     A, b = solver.assembled_system()
     tol = solver.settings.solver_tolerance
-    cg = solver.pressure_solver if solver.settings.pressure_solver == "cg" else None
-    if cg is None:
-        from tidemmps.mps.pressure_solvers import ConjugateGradient
-        cg = ConjugateGradient(tol, solver.settings.solver_max_iterations)
+    cg = ConjugateGradient(tol, solver.settings.solver_max_iterations)
 
     def taichi_cg():
         solver.state.p.fill(0.0)

@@ -39,9 +39,12 @@ class Clock:
 
 @dataclass
 class RunStatistics:
-    steps: int = 0
     wall_time: float = 0.0
     ppe_iterations: list[int] = field(default_factory=list)
+
+    @property
+    def steps(self) -> int:
+        return len(self.ppe_iterations)
 
     def summary(self) -> dict:
         it = np.asarray(self.ppe_iterations or [0])
@@ -55,15 +58,17 @@ class Simulation:
     def __init__(self, solver, probes: list[Probe], clock: Clock):
         self.solver, self.probes, self.clock = solver, probes, clock
         self.time = 0.0
-        self.step_count = 0
-        self.max_speed = solver.max_speed()
+        self.max_speed = solver.check_health()
         self.statistics = RunStatistics()
+
+    @property
+    def step_count(self) -> int:
+        return self.statistics.steps
 
     def step(self) -> StepStats:
         dt = self.clock.dt(self.max_speed)
         report = self.solver.step(dt)
         self.time += dt
-        self.step_count += 1
         self.max_speed = report.max_speed
         self.statistics.ppe_iterations.append(report.ppe.iterations)
         return StepStats(self.step_count, self.time, dt, report.ppe.iterations, report.ppe.residual,
@@ -80,6 +85,7 @@ class Simulation:
         stop = self.clock.stop if stop is None else stop
         interval = self.clock.output_interval
         next_output = self.time
+        first_step = self.step_count
         start = wallclock.perf_counter()
         try:
             while True:
@@ -87,10 +93,9 @@ class Simulation:
                     recorder.record_frame(self.snapshot())
                     next_output += interval
                 if self.time >= stop - 1e-12 * max(1.0, stop) or (max_steps is not None
-                                                                   and self.statistics.steps >= max_steps):
+                                                                   and self.step_count - first_step >= max_steps):
                     break
                 recorder.record_step(self.step())
-                self.statistics.steps += 1
         finally:
             self.statistics.wall_time += wallclock.perf_counter() - start
         return self.statistics

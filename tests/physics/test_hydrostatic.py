@@ -61,4 +61,5 @@ def test_no_particle_escapes_and_water_stays_still(tank):
     x, z = host["position"][fluid].T
     assert np.all((x > d.x_min) & (x < d.x_max) & (z > d.z_min) & (z < d.z_max))
     _, u = rec.probe_series("u_mid")
-    assert np.abs(u[rec.frame_times() >= SETTLE]).max() < tol.STILL_WATER_SPEED
+    wave_speed = np.sqrt(scene.physics.gravity * scene.fluid[0].z_max)
+    assert np.abs(u[rec.frame_times() >= SETTLE]).max() < tol.STILL_WATER_SPEED_FRACTION * wave_speed

@@ -25,6 +25,7 @@ def predict(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
                 r = (state.x[j] - state.x[i]).norm()
                 lap += (state.v[j] - state.v[i]) * weight(r, c.re_l)
             f.dv[i] = dt * (c.nu * c.lap_coef * lap + c.gravity)
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.count):
         if state.kind[i] == FLUID:
             state.v[i] += f.dv[i]
@@ -54,6 +55,7 @@ def collide(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
                         share = 0.5 if state.kind[j] == FLUID else 1.0
                         dv += share * (1.0 + c.coll_e) * approach * n
             f.dv[i] = dv
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.count):
         if state.kind[i] == FLUID:
             state.v[i] += f.dv[i]
@@ -96,6 +98,7 @@ def correct(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
                             dp = state.p[i] + state.p[j] - f.p_min[i] - f.p_min[j]
                         grad += dp / r2 * d * weight(r, c.re_n)
             f.dv[i] = -dt / c.rho * (2.0 / c.n0_n) * grad
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.count):
         if state.kind[i] == FLUID:
             state.v[i] += f.dv[i]

@@ -15,7 +15,7 @@ import numpy as np
 import taichi as ti
 
 from tidemmps.errors import SimulationError
-from tidemmps.geometry.lattice import FLUID, ParticleSet
+from tidemmps.geometry.lattice import FLUID, KIND_NAMES, ParticleSet
 from tidemmps.mps import kernels_explicit as E
 from tidemmps.mps import kernels_ppe as P
 from tidemmps.mps.fields import MPSFields
@@ -57,7 +57,6 @@ class MPSSettings:
 @dataclass(frozen=True)
 class StepReport:
     ppe: SolveResult
-    unknowns: int
     max_speed: float
 
 
@@ -123,14 +122,14 @@ class MPSSolver:
         s, st, nb, f = self.settings, self.state, self.neighbors, self.fields
         if self.steps > 0 and self.steps % s.reorder_interval == 0:
             self._rebuild_neighbors(reorder=True)
-        unknowns = self.prepare_pressure_system(dt)
+        self.prepare_pressure_system(dt)
         result = self.pressure_solver.solve(f, st.p)
         if s.clip_negative_pressure:
             P.clip_negative(st)
         E.compute_minimum_pressure(st, nb, f)
         E.correct(st, nb, f, dt)
         self.steps += 1
-        return StepReport(result, int(unknowns), self.check_health())
+        return StepReport(result, self.check_health())
 
     def check_health(self) -> float:
         """Max fluid speed [m/s]; raises SimulationError on NaN or fluid leaving the domain."""
@@ -154,10 +153,7 @@ class MPSSolver:
     # --- introspection ---------------------------------------------------------------------------------
     def counts(self) -> dict[str, int]:
         kind = self.state.kind.to_numpy()
-        return {name: int(np.count_nonzero(kind == k)) for k, name in ((0, "fluid"), (1, "wall"), (2, "dummy"))}
-
-    def max_speed(self) -> float:
-        return self.check_health()
+        return {name: int(np.count_nonzero(kind == k)) for k, name in KIND_NAMES.items()}
 
     def assembled_system(self):
         """The PPE of the last step as (scipy CSR matrix A, rhs b) over all particles (identity rows for p = 0)."""

@@ -18,7 +18,6 @@ from tidemmps.errors import SimulationError
 class CellList:
     def __init__(self, capacity: int, lower: tuple[float, float], upper: tuple[float, float],
                  radius: float, max_neighbors: int):
-        self.capacity = capacity
         self.radius = radius
         self.max_neighbors = max_neighbors
         self.lower = ti.Vector([float(lower[0]), float(lower[1])])

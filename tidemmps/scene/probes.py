@@ -41,7 +41,7 @@ class WaterLevelProbe(_Probe):
 
     kind: Literal["water_level"] = Field("water_level", description="Probe type.")
     x: float = Field(description="Gauge position x [m].")
-    width: float = Field(0.0, ge=0, description="Width of the sampling strip [m]; 0 = 1.5 l0.")
+    width: float = Field(0.0, ge=0, description="Half-width of the sampling strip around x [m]; 0 = 1.5 l0.")
 
 
 class FrontProbe(_Probe):
@@ -65,7 +65,7 @@ class ColumnHeightProbe(_Probe):
 
     kind: Literal["column_height"] = Field("column_height", description="Probe type.")
     x: float = Field(description="Where the column is measured, e.g. next to a wall [m].")
-    width: float = Field(0.0, ge=0, description="Width of the sampling strip [m]; 0 = 1.5 l0.")
+    width: float = Field(0.0, ge=0, description="Half-width of the sampling strip around x [m]; 0 = 1.5 l0.")
     z_floor: float | None = Field(None, description="Floor elevation [m]; unset = domain z_min.")
 
 
