@@ -41,9 +41,9 @@ def bench_resolution(resolution: int, steps: int):
     for _ in range(steps):
         iterations.append(sim.step().ppe_iterations)
     wall = time.perf_counter() - start
-    n = sim.solver.state.count
+    n = sim.fluid.state.count
     return {"resolution": resolution, "particle_spacing_m": L / resolution, "particles": n,
-            "fluid_particles": sim.solver.counts()["fluid"], "steps": steps, "wall_time_s": wall,
+            "fluid_particles": sim.fluid.counts()["fluid"], "steps": steps, "wall_time_s": wall,
             "ms_per_step": 1e3 * wall / steps, "particle_steps_per_s": n * steps / wall,
             "ppe_iterations_mean": float(np.mean(iterations)), "sim_time_s": sim.time}, sim
 
@@ -60,7 +60,7 @@ def _best(fn, repeats=REPEATS):
 def bench_pressure_solvers(sim) -> list[dict]:
     from scipy.sparse import linalg
 
-    solver = sim.solver
+    solver = sim.fluid
     dt = sim.clock.dt(sim.max_speed)
     solver.prepare_pressure_system(dt)
     A, b = solver.assembled_system()

@@ -83,8 +83,16 @@ def cmd_check(args) -> int:
     from tidemmps.scene.build import describe
 
     info = describe(scene)
-    c = info["particles"]
     print(f"scene {info['scene']}: valid")
+    if info["fluid"]:
+        _print_fluid(info)
+    if info["blocks"]:
+        _print_blocks(info["blocks"])
+    return 0
+
+
+def _print_fluid(info: dict) -> None:
+    c = info["particles"]
     print(f"  particles: {c['fluid']} fluid, {c['wall']} wall, {c['dummy']} dummy ({c['total']} total)")
     print(f"  spacing l0 = {info['particle_spacing_m']:.5g} m; n0 = {info['n0_density']:.4f} (density radius), "
           f"{info['n0_laplacian']:.4f} (Laplacian radius); lambda = {info['lambda_over_l0_sq']:.4f} l0^2")
@@ -92,7 +100,16 @@ def cmd_check(args) -> int:
           f"dt = {info['dt_at_reference_speed_s']:.3g} s, Courant {info['courant_at_dt']:.3g} "
           f"(at dt_max {info['courant_at_dt_max']:.3g}), viscous number {info['viscous_number_at_dt']:.3g}")
     print(f"  pressure solver {info['pressure_solver']}, tolerance {info['solver_tolerance']:g}")
-    return 0
+
+
+def _print_blocks(b: dict) -> None:
+    print(f"  blocks: {b['count']} ({b['particles']} particles, d0 = {b['spacing_m']:.4g} m), "
+          f"{b['supports']} support discs, {b['wall_segments']} wall segments; "
+          f"mass {b['mass_min_kg_per_m']:.4g}-{b['mass_max_kg_per_m']:.4g} kg/m")
+    print(f"  contacts (particle mass {b['particle_mass_kg_per_m']:.4g} kg/m): k_n = {b['kn']:.4g} N/m^2, "
+          f"eta_n = {b['eta_n']:.4g} N s/m^2, k_s = {b['ks']:.4g} N/m^2, eta_s = {b['eta_s']:.4g} N s/m^2")
+    print(f"  dt_DEM = {b['dt_dem_s']:.3g} s ({b['substeps']} sub-steps); critical step "
+          f"{b['critical_dt_s']:.3g} s ({b['critical_contact']} contacts)")
 
 
 def cmd_view(args) -> int:

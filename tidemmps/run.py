@@ -16,8 +16,9 @@ import numpy as np
 from tidemmps import __version__, runtime
 from tidemmps.errors import SimulationError
 from tidemmps.recorders import RecorderSet, open_recorders
-from tidemmps.recorders.base import ProbeSpec, RunInfo
+from tidemmps.recorders.base import BlockSpec, ProbeSpec, RunInfo
 from tidemmps.scene import resolved_toml, write_resolved
+from tidemmps.geometry.blocks import scene_support_points, wall_segments
 from tidemmps.scene.build import build_particle_set, build_simulation, pressure_color_max
 
 RECORDINGS = Path("recordings")
@@ -57,15 +58,40 @@ def default_out_dir(scene_name: str) -> Path:
     return path
 
 
-def run_info(scene, particles, probes) -> RunInfo:
+def block_specs(simulation) -> tuple[BlockSpec, ...]:
+    if simulation.blocks is None:
+        return ()
+    return tuple(BlockSpec(s.name, s.outline, s.offsets, s.mass, s.inertia, s.density, s.fixed)
+                 for s in simulation.blocks.shapes)
+
+
+def contact_force_scale(scene, blocks: tuple[BlockSpec, ...]) -> float:
+    """Arrow length per force [m per N/m]: the scene's, or a force equal to the heaviest block's weight drawn as
+    long as that block's longest side."""
+    if scene.output.contact_force_scale > 0.0 or not blocks:
+        return scene.output.contact_force_scale
+    heaviest = max(blocks, key=lambda b: b.mass)
+    size = float(np.ptp(heaviest.outline, axis=0).max())
+    return size / max(heaviest.mass * scene.physics.gravity, 1e-12)
+
+
+def run_info(scene, particles, simulation) -> RunInfo:
     d = scene.domain
+    blocks = block_specs(simulation)
+    dem = simulation.blocks
     return RunInfo(
         app_id="tidemmps", run_name=scene.name or "scene", scene_text=resolved_toml(scene),
         package_version=__version__, git_commit=git_commit(), particle_kind=particles.kind.astype(np.int8),
         initial_position=particles.position, particle_spacing=scene.mps.particle_spacing,
         domain=(d.x_min, d.x_max, d.z_min, d.z_max), pressure_color_max=pressure_color_max(scene, particles),
-        probes=tuple(ProbeSpec(p.name, p.kind, p.units, p.components) for p in probes),
-        store_particles=scene.output.particles)
+        probes=tuple(ProbeSpec(p.name, p.kind, p.units, p.components, p.component_units)
+                     for p in simulation.probes),
+        store_particles=scene.output.particles, blocks=blocks,
+        block_spacing=dem.settings.particle_spacing if dem else 0.0,
+        support_position=scene_support_points(scene) if dem else None,
+        wall_segments=wall_segments(scene) if dem else None,
+        contact_force_scale=contact_force_scale(scene, blocks), block_particles=scene.output.block_particles,
+        contact_arrows=scene.output.contact_arrows)
 
 
 def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progress: bool = True,
@@ -80,7 +106,7 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
     config = runtime.init(arch, precision, threads)
     particles = build_particle_set(scene)
     simulation = build_simulation(scene, particles)
-    recorders = RecorderSet(open_recorders(out_dir, run_info(scene, particles, simulation.probes),
+    recorders = RecorderSet(open_recorders(out_dir, run_info(scene, particles, simulation),
                                            rerun=scene.output.rerun, hdf5=scene.output.hdf5, live=live,
                                            progress=progress, stop_time=scene.time.stop))
     status, error = "completed", None
@@ -95,10 +121,11 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
         summary = {
             "status": status, "scene": scene.name, "out_dir": str(out_dir),
             "sim_time_s": simulation.time, **simulation.statistics.summary(),
-            "particle_counts": simulation.solver.counts(),
+            "particle_counts": simulation.counts(),
             "particle_steps_per_s": (simulation.statistics.steps * particles.count
                                      / max(simulation.statistics.wall_time, 1e-9)),
-            "neighbor_builds": simulation.solver.neighbor_builds,
+            "neighbor_builds": simulation.fluid.neighbor_builds if simulation.fluid else 0,
+            "block_neighbor_builds": simulation.blocks.neighbor_builds if simulation.blocks else 0,
             "arch": config.arch, "precision": config.precision, "versions": versions(),
         }
         (out_dir / "run.json").write_text(json.dumps(summary, indent=2) + "\n")

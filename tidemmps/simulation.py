@@ -1,7 +1,7 @@
-"""Clock, step and run loop: the solver advances, probes measure, recorders write on their schedules.
+"""Clock, step and run loop: the solvers advance, probes measure, recorders write on their schedules.
 
-``Simulation.step()`` chooses Δt (maximum step, Courant and viscous limits), advances the solver and
-returns the step's statistics; ``run()`` repeats it until the stop time, handing a ``Snapshot`` to the
+``Simulation.step()`` chooses Δt (maximum step, Courant and viscous limits), advances the fluid (MPS) and then
+the blocks (DEM, sub-stepped inside), and returns the step's statistics; ``run()`` repeats it until the stop time, handing a ``Snapshot`` to the
 recorders at t = 0 and at every output interval, and stops cleanly on a ``SimulationError``.
 """
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tidemmps.diagnostics.probes import Probe, ProbeReading
-from tidemmps.recorders.base import Recorder, Snapshot, StepStats
+from tidemmps.recorders.base import BlockState, Recorder, Snapshot, StepStats
 
 
 @dataclass(frozen=True)
@@ -53,12 +53,16 @@ class RunStatistics:
 
 
 class Simulation:
-    """One scene's physics and probes, advanced by ``step()``."""
+    """One scene's physics and probes, advanced by ``step()``.
 
-    def __init__(self, solver, probes: list[Probe], clock: Clock):
-        self.solver, self.probes, self.clock = solver, probes, clock
+    ``fluid`` (an MPS solver) and ``blocks`` (a DEM solver) are each optional: a scene builds only what it has.
+    """
+
+    def __init__(self, fluid, blocks, probes: list[Probe], clock: Clock):
+        self.fluid, self.blocks, self.probes, self.clock = fluid, blocks, probes, clock
         self.time = 0.0
-        self.max_speed = solver.check_health()
+        self.max_speed = max(fluid.check_health() if fluid else 0.0,
+                             blocks.check_health().max_speed if blocks else 0.0)
         self.statistics = RunStatistics()
 
     @property
@@ -67,18 +71,48 @@ class Simulation:
 
     def step(self) -> StepStats:
         dt = self.clock.dt(self.max_speed)
-        report = self.solver.step(dt)
+        iterations, residual, fluid_speed = 0, 0.0, 0.0
+        if self.fluid is not None:
+            report = self.fluid.step(dt)
+            iterations, residual, fluid_speed = report.ppe.iterations, report.ppe.residual, report.max_speed
+        blocks = self.blocks.advance(dt) if self.blocks is not None else None
         self.time += dt
-        self.max_speed = report.max_speed
-        self.statistics.ppe_iterations.append(report.ppe.iterations)
-        return StepStats(self.step_count, self.time, dt, report.ppe.iterations, report.ppe.residual,
-                         report.max_speed, self.solver.state.count)
+        if blocks is not None:
+            for probe in self.probes:
+                probe.observe_step(self.time, *self.blocks.pose)
+        block_speed = blocks.max_speed if blocks else 0.0
+        self.max_speed = max(fluid_speed, block_speed)
+        self.statistics.ppe_iterations.append(iterations)
+        return StepStats(self.step_count, self.time, dt, iterations, residual, fluid_speed, self.particle_count,
+                         block_speed, blocks.contact_count if blocks else 0, blocks.max_overlap if blocks else 0.0)
+
+    @property
+    def particle_count(self) -> int:
+        return self.fluid.state.count if self.fluid is not None else 0
 
     def snapshot(self) -> Snapshot:
-        host = self.solver.state.to_host()
-        reading = ProbeReading(host["position"], host["velocity"], host["pressure"], host["kind"])
+        if self.fluid is not None:
+            host = self.fluid.state.to_host()
+        else:
+            host = {"position": np.zeros((0, 2)), "velocity": np.zeros((0, 2)), "pressure": np.zeros(0),
+                    "kind": np.zeros(0, np.int32)}
+        blocks = None
+        if self.blocks is not None:
+            points, forces = self.blocks.contacts()
+            blocks = BlockState(**self.blocks.frame(), contact_points=points, contact_forces=forces,
+                                particle_position=self.blocks.particle_positions())
+        reading = ProbeReading(host["position"], host["velocity"], host["pressure"], host["kind"], blocks)
         values = {p.name: np.asarray(p.measure(reading), dtype=np.float64) for p in self.probes}
-        return Snapshot(self.step_count, self.time, host["position"], host["velocity"], host["pressure"], values)
+        events = tuple(event for p in self.probes for event in p.take_events())
+        return Snapshot(self.step_count, self.time, host["position"], host["velocity"], host["pressure"], values,
+                        blocks, events)
+
+    def counts(self) -> dict[str, int]:
+        counts = self.fluid.counts() if self.fluid is not None else {}
+        if self.blocks is not None:
+            counts.update(blocks=self.blocks.fields.block_count, block_particles=self.blocks.fields.particle_count,
+                          supports=self.blocks.fields.support_count)
+        return counts
 
     def run(self, recorder: Recorder, stop: float | None = None, max_steps: int | None = None) -> RunStatistics:
         """Advance to ``stop`` (default the clock's) or ``max_steps``; exceptions propagate after the frame is kept."""

@@ -55,7 +55,7 @@ def test_free_surface_does_not_drift(tank):
 def test_no_particle_escapes_and_water_stays_still(tank):
     scene, sim, rec = tank
     assert rec.frames[-1].time == pytest.approx(scene.time.stop, abs=scene.time.dt)
-    host = sim.solver.state.to_host()
+    host = sim.fluid.state.to_host()
     fluid = host["kind"] == 0
     d = scene.domain
     x, z = host["position"][fluid].T

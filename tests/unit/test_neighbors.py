@@ -25,7 +25,7 @@ def solver():
         fluid=[{"kind": "box", "x_min": 0.0, "x_max": 0.1, "z_min": 0.0, "z_max": 0.08}],
         wall=[{"kind": "polyline", "points": [[0.0, 0.15], [0.0, 0.0], [0.2, 0.0], [0.2, 0.15]]}],
     )
-    return build_simulation(scene).solver
+    return build_simulation(scene).fluid
 
 
 @pytest.fixture(scope="module")

@@ -57,7 +57,7 @@ class Prepared:
     """A solver whose PPE is assembled on the initial lattice, with host copies of its state and system."""
 
     def __init__(self, scene):
-        self.solver = build_simulation(scene).solver
+        self.solver = build_simulation(scene).fluid
         s = self.solver
         self.x0 = s.state.x.to_numpy().copy()
         s.prepare_pressure_system(DT)
@@ -135,7 +135,7 @@ def test_number_density_equals_the_host_sum_for_every_particle(ko96_box):
 def dam_break_lattice():
     """The coarse dam break's initial lattice with n* and flags computed on it (no predictor step)."""
     scene = load_named_scene("dam_break", ["mps.particle_spacing=0.0073"])
-    s = build_simulation(scene).solver
+    s = build_simulation(scene).fluid
     P.compute_number_density(s.state, s.neighbors, s.fields)
     return scene, s.state.x.to_numpy(), s.state.kind.to_numpy(), s.fields.number_density.to_numpy(), \
         s.fields.flag.to_numpy(), s.const_n

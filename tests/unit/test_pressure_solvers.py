@@ -34,7 +34,7 @@ class System:
         sim = build_simulation(load_named_scene("dam_break", COARSE))
         for _ in range(WARMUP_STEPS):
             sim.step()
-        self.solver = sim.solver
+        self.solver = sim.fluid
         self.dt = sim.clock.dt(sim.max_speed)
         self.unknowns = self.solver.prepare_pressure_system(self.dt)
         self.A, self.b = self.solver.assembled_system()

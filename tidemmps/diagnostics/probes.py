@@ -1,8 +1,9 @@
-"""Probes: measurements taken from one host copy of the particles at every output frame.
+"""Probes: measurements taken from one host copy of the particles and blocks at every output frame.
 
-Each probe turns ``(position [count, 2], velocity [count, 2], pressure [count], kind [count])`` into a small
-vector. Particle extents count: a level or a front is the particle centre plus half a spacing, so the initial
-fluid block measures exactly its box.
+Each probe turns a :class:`ProbeReading` (particle ``position [count, 2]``, ``velocity [count, 2]``,
+``pressure [count]``, ``kind [count]``, and the blocks' state) into a small vector. Particle extents count: a
+level or a front is the particle centre plus half a spacing, so the initial fluid block measures exactly its box.
+An event probe (``block_motion``) also watches every step (``observe_step``) and keeps the events it saw.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tidemmps.geometry.lattice import DUMMY, FLUID
+from tidemmps.recorders.base import BlockState, Event
 
 
 @dataclass(frozen=True)
@@ -20,18 +22,27 @@ class ProbeReading:
     velocity: np.ndarray
     pressure: np.ndarray
     kind: np.ndarray
+    blocks: BlockState | None = None
 
 
 class Probe:
     kind = ""
     units = ""
     components: tuple[str, ...] = ("value",)
+    component_units: tuple[str, ...] = ()
 
     def __init__(self, name: str):
         self.name = name
 
     def measure(self, r: ProbeReading) -> np.ndarray:
         raise NotImplementedError
+
+    def observe_step(self, time: float, block_position: np.ndarray, block_angle: np.ndarray) -> None:
+        """Called after every step with the blocks' pose; only event probes use it."""
+
+    def take_events(self) -> list[Event]:
+        """Events seen since the last call."""
+        return []
 
 
 class PressureProbe(Probe):
@@ -106,10 +117,60 @@ class FrontProbe(Probe):
         return np.array([x.max() + self.half if self.direction > 0 else x.min() - self.half])
 
 
-def build_probes(scene) -> list[Probe]:
-    """Probe objects for the scene's ``[[probe]]`` entries, with the documented automatic sizes filled in."""
+class BlockPoseProbe(Probe):
+    """Centroid (x, z) [m] and angle [rad] of one block."""
+
+    kind, units, components, component_units = "block_pose", "m", ("x", "z", "angle"), ("m", "m", "rad")
+
+    def __init__(self, name, block_index):
+        super().__init__(name)
+        self.index = block_index
+
+    def measure(self, r):
+        b = r.blocks
+        return np.array([b.position[self.index, 0], b.position[self.index, 1], b.angle[self.index]])
+
+
+class BlockMotionProbe(Probe):
+    """Event log: a block's centroid first moves more than ``displacement`` [m] from its initial position, or it
+    first turns more than ``rotation`` [rad]. The value per frame is the number of watched blocks that have moved."""
+
+    kind, units = "block_motion", "1"
+
+    def __init__(self, name, block_names, watched, initial_position, initial_angle, displacement, rotation):
+        super().__init__(name)
+        self.block_names, self.watched = list(block_names), np.asarray(watched, dtype=int)
+        self.initial_position = np.asarray(initial_position, float)[self.watched]
+        self.initial_angle = np.asarray(initial_angle, float)[self.watched]
+        self.displacement, self.rotation = displacement, rotation
+        self.moved = np.zeros(len(self.watched), dtype=bool)
+        self._pending: list[Event] = []
+
+    def observe_step(self, time, block_position, block_angle):
+        shift = np.linalg.norm(block_position[self.watched] - self.initial_position, axis=1)
+        turn = np.abs(block_angle[self.watched] - self.initial_angle)
+        new = ~self.moved & ((shift > self.displacement) | (turn > self.rotation))
+        for k in np.flatnonzero(new):
+            name = self.block_names[self.watched[k]]
+            self._pending.append(Event(float(time), self.name, name, float(shift[k]), float(turn[k])))
+        self.moved |= new
+
+    def take_events(self):
+        events, self._pending = self._pending, []
+        return events
+
+    def measure(self, r):
+        return np.array([float(self.moved.sum())])
+
+
+def build_probes(scene, blocks=()) -> list[Probe]:
+    """Probe objects for the scene's ``[[probe]]`` entries, with the documented automatic sizes filled in.
+
+    ``blocks``: the scene's block shapes (``geometry.blocks.BlockShape``), in solver order.
+    """
     l0 = scene.mps.particle_spacing
     z_min = scene.domain.z_min
+    names = [b.name for b in blocks]
     probes: list[Probe] = []
     for p in scene.probe:
         if p.kind == "pressure":
@@ -124,6 +185,14 @@ def build_probes(scene) -> list[Probe]:
         elif p.kind == "front":
             floor = z_min if p.z_floor is None else p.z_floor
             probes.append(FrontProbe(p.name, p.direction, floor, p.band or 2.0 * l0, l0))
+        elif p.kind == "block_pose":
+            probes.append(BlockPoseProbe(p.name, names.index(p.block)))
+        elif p.kind == "block_motion":
+            watched = [names.index(n) for n in p.blocks] if p.blocks else range(len(names))
+            d0 = blocks[0].spacing if blocks else l0
+            probes.append(BlockMotionProbe(p.name, names, list(watched), [b.center for b in blocks],
+                                           [b.angle for b in blocks], p.displacement or 0.5 * d0,
+                                           np.radians(p.rotation_deg)))
         else:
             raise ValueError(f"unknown probe kind {p.kind!r}")
     return probes

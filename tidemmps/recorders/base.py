@@ -23,6 +23,9 @@ __all__ = [
     "PARTICLE_KIND_LEGEND",
     "PROBE_KINDS",
     "ProbeSpec",
+    "BlockSpec",
+    "BlockState",
+    "Event",
     "RunInfo",
     "StepStats",
     "Snapshot",
@@ -36,7 +39,7 @@ _log = logging.getLogger(__name__)
 FLUID, WALL, DUMMY = 0, 1, 2
 PARTICLE_KIND_LEGEND = "0=fluid,1=wall,2=dummy"
 
-PROBE_KINDS = ("pressure", "velocity", "water_level", "front", "column_height")
+PROBE_KINDS = ("pressure", "velocity", "water_level", "front", "column_height", "block_pose", "block_motion")
 
 # Probe names become HDF5 group names and rerun entity path parts, so they stay within a safe alphabet.
 _PROBE_NAME = re.compile(r"[A-Za-z0-9_.-]+")
@@ -54,6 +57,11 @@ class ProbeSpec:
     kind: str
     units: str
     components: tuple[str, ...]
+    component_units: tuple[str, ...] = ()  # per component, when they differ (block_pose: m, m, rad)
+
+    def unit_of(self, index: int) -> str:
+        """Units of component ``index``."""
+        return self.component_units[index] if self.component_units else self.units
 
     def __post_init__(self) -> None:
         if not _PROBE_NAME.fullmatch(self.name):
@@ -64,6 +72,64 @@ class ProbeSpec:
             raise ValueError(f"probe {self.name!r}: units must not be empty (use '1' for dimensionless)")
         if not self.components or len(set(self.components)) != len(self.components):
             raise ValueError(f"probe {self.name!r}: components must be non-empty and distinct")
+        if self.component_units and len(self.component_units) != len(self.components):
+            raise ValueError(f"probe {self.name!r}: component_units must match components")
+
+
+@dataclass(frozen=True, eq=False)
+class BlockSpec:
+    """One rigid block, as known before the first step (per unit width, SI).
+
+    ``outline`` [k, 2] [m] and ``particle_offsets`` [n, 2] [m] are in the body frame, relative to the centroid;
+    the world shape is ``position + R(angle) @ outline``.
+    """
+
+    name: str
+    outline: np.ndarray
+    particle_offsets: np.ndarray
+    mass: float        # [kg/m]
+    inertia: float     # [kg m²/m]
+    density: float     # [kg/m³]
+    fixed: bool
+
+
+@dataclass(frozen=True, eq=False)
+class BlockState:
+    """Every block's state at one frame, in ``RunInfo.blocks`` order (per unit width, SI).
+
+    ``position`` [B, 2] m, ``angle`` [B] rad, ``velocity`` [B, 2] m/s, ``angular_velocity`` [B] rad/s,
+    ``contact_force`` [B, 2] N/m and ``contact_torque`` [B] N m/m (sum over the block's contacts, last sub-step),
+    ``external_force``/``external_torque`` (fluid), ``contact_points``/``contact_forces`` [c, 2] (m, N/m: every
+    active contact, force on the block particle), ``particle_position`` [P, 2] m (block by block) or ``None``.
+    """
+
+    position: np.ndarray
+    angle: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    contact_force: np.ndarray
+    contact_torque: np.ndarray
+    external_force: np.ndarray
+    external_torque: np.ndarray
+    contact_points: np.ndarray
+    contact_forces: np.ndarray
+    particle_position: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened once, at ``time`` [s]: e.g. a block starting to move (``probe`` = its probe name)."""
+
+    time: float
+    probe: str
+    block: str
+    displacement: float  # [m]
+    rotation: float      # [rad]
+
+    @property
+    def message(self) -> str:
+        return (f"block {self.block} moved: displacement {self.displacement:.4g} m, "
+                f"rotation {self.rotation * 180.0 / np.pi:.3g} deg at t = {self.time:.4g} s")
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,6 +155,13 @@ class RunInfo:
     pressure_color_max: float
     probes: tuple[ProbeSpec, ...]
     store_particles: bool
+    blocks: tuple[BlockSpec, ...] = ()
+    block_spacing: float = 0.0              # d0 [m]
+    support_position: np.ndarray | None = None  # [k, 2] fixed support discs [m]
+    wall_segments: np.ndarray | None = None     # [g, 2, 2] wall surfaces the blocks touch [m]
+    contact_force_scale: float = 0.0       # arrow length per force in rerun [m per N/m]
+    block_particles: bool = False          # draw (rerun) and store (HDF5) the block particles per frame
+    contact_arrows: int = 200              # strongest contacts drawn per frame in rerun
 
     def __post_init__(self) -> None:
         n = len(self.particle_kind)
@@ -105,6 +178,10 @@ class RunInfo:
     @property
     def particle_count(self) -> int:
         return len(self.particle_kind)
+
+    @property
+    def has_fluid(self) -> bool:
+        return bool(np.any(np.asarray(self.particle_kind) == FLUID))
 
     def probe(self, name: str) -> ProbeSpec:
         for spec in self.probes:
@@ -124,6 +201,9 @@ class StepStats:
     ppe_residual: float
     max_speed: float
     particle_count: int
+    block_max_speed: float = 0.0  # [m/s] fastest block particle
+    contact_count: int = 0        # active block contacts
+    max_overlap: float = 0.0      # [d0] deepest contact overlap in the step
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,6 +212,7 @@ class Snapshot:
 
     ``position`` [N, 2] [m] (x, z); ``velocity`` [N, 2] [m/s] (u, w); ``pressure`` [N] [Pa];
     ``probes``: probe name -> shape (len(components),) float64, in the probe's units.
+    ``blocks``: the blocks' state (``None`` without blocks); ``events``: events since the previous frame.
     """
 
     step: int
@@ -140,6 +221,8 @@ class Snapshot:
     velocity: np.ndarray
     pressure: np.ndarray
     probes: dict[str, np.ndarray]
+    blocks: BlockState | None = None
+    events: tuple[Event, ...] = ()
 
 
 class Recorder(abc.ABC):

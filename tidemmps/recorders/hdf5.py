@@ -32,6 +32,21 @@ SOLVER_DATASETS: dict[str, tuple[type, str]] = {
     "ppe_residual": (np.float64, "1"),
     "max_speed": (np.float64, "m/s"),
     "particle_count": (np.int64, "1"),
+    "block_max_speed": (np.float64, "m/s"),
+    "contact_count": (np.int64, "1"),
+    "max_overlap": (np.float64, "1"),
+}
+
+# BlockState field -> (row shape, units) of /blocks/<name>/<field>.
+BLOCK_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
+    "position": ((2,), "m"),
+    "angle": ((), "rad"),
+    "velocity": ((2,), "m/s"),
+    "angular_velocity": ((), "rad/s"),
+    "contact_force": ((2,), "N/m"),
+    "contact_torque": ((), "N m/m"),
+    "external_force": ((2,), "N/m"),
+    "external_torque": ((), "N m/m"),
 }
 
 # Rows up to 4 KiB (scalars, probes, small particle sets) are grouped into chunks of about 64 KiB; larger rows
@@ -43,7 +58,7 @@ _LARGE_CHUNK_BYTES = 1 << 20
 
 
 class HDF5Recorder(Recorder):
-    """Writes ``/time``, ``/step``, ``/particles/*``, ``/probes/<name>/*`` and ``/solver/*`` to ``path``."""
+    """Writes ``/time``, ``/step``, ``/particles/*``, ``/probes/<name>/*``, ``/blocks/*`` and ``/solver/*`` to ``path``."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
@@ -78,7 +93,7 @@ class HDF5Recorder(Recorder):
         initial = particles.create_dataset(
             "initial_position", data=np.asarray(info.initial_position, dtype=np.float64))
         initial.attrs["units"] = "m"
-        if info.store_particles:
+        if info.store_particles and info.particle_count > 0:
             _series(particles, "position", (n, 2), np.float64, "m")
             _series(particles, "velocity", (n, 2), np.float64, "m/s")
             _series(particles, "pressure", (n,), np.float64, "Pa")
@@ -93,11 +108,63 @@ class HDF5Recorder(Recorder):
             value = _series(group, "value", (len(spec.components),), np.float64, spec.units)
             value.attrs["kind"] = spec.kind
             value.attrs["components"] = list(spec.components)
+            if spec.component_units:
+                value.attrs["units"] = ", ".join(spec.component_units)
+                value.attrs["component_units"] = list(spec.component_units)
+            if spec.kind == "block_motion":
+                _open_event_log(group)
+
+        if info.blocks:
+            self._open_blocks(f, info)
 
         solver = f.create_group("solver")
         for name, (dtype, units) in SOLVER_DATASETS.items():
             _series(solver, name, (), dtype, units)
         f.flush()
+
+    @staticmethod
+    def _open_blocks(f: h5py.File, info: RunInfo) -> None:
+        blocks = f.create_group("blocks")
+        blocks.attrs["particle_spacing"] = float(info.block_spacing)
+        blocks.attrs["names"] = [b.name for b in info.blocks]
+        _series(blocks, "time", (), np.float64, "s")
+        for spec in info.blocks:
+            group = blocks.create_group(spec.name)
+            group.attrs["mass"], group.attrs["mass_units"] = spec.mass, "kg/m"
+            group.attrs["inertia"], group.attrs["inertia_units"] = spec.inertia, "kg m^2/m"
+            group.attrs["density"], group.attrs["density_units"] = spec.density, "kg/m^3"
+            group.attrs["particle_count"] = len(spec.particle_offsets)
+            group.attrs["fixed"] = bool(spec.fixed)
+            for name, data in (("outline", spec.outline), ("particle_offsets", spec.particle_offsets)):
+                dataset = group.create_dataset(name, data=np.asarray(data, dtype=np.float64))
+                dataset.attrs["units"] = "m"
+                dataset.attrs["frame"] = "body frame, relative to the centroid"
+            for name, (shape, units) in BLOCK_DATASETS.items():
+                _series(group, name, shape, np.float64, units)
+        if info.block_particles:
+            count = sum(len(b.particle_offsets) for b in info.blocks)
+            _series(blocks, "particle_position", (count, 2), np.float64, "m")
+        if info.support_position is not None:
+            data = blocks.create_dataset("support_position", data=np.asarray(info.support_position, np.float64)
+                                         .reshape(-1, 2))
+            data.attrs["units"] = "m"
+        if info.wall_segments is not None:
+            data = blocks.create_dataset("wall_segments", data=np.asarray(info.wall_segments, np.float64)
+                                         .reshape(-1, 2, 2))
+            data.attrs["units"] = "m"
+
+    def _write_blocks(self, f: h5py.File, snap: Snapshot) -> None:
+        info, state = self._info, snap.blocks
+        if state is None:
+            raise ValueError("snapshot has no block state but the run has blocks")
+        blocks = f["blocks"]
+        _append(blocks["time"], snap.time)
+        for index, spec in enumerate(info.blocks):
+            group = blocks[spec.name]
+            for name in BLOCK_DATASETS:
+                _append(group[name], np.asarray(getattr(state, name), dtype=np.float64)[index])
+        if info.block_particles and state.particle_position is not None:
+            _append(blocks["particle_position"], state.particle_position)
 
     def record_step(self, stats: StepStats) -> None:
         self._pending_steps.append(stats)
@@ -110,7 +177,7 @@ class HDF5Recorder(Recorder):
         info = self._info
         _append(f["time"], snap.time)
         _append(f["step"], snap.step)
-        if info.store_particles:
+        if info.store_particles and info.particle_count > 0:
             n = info.particle_count
             _append(f["particles/position"], _checked(snap.position, (n, 2), "position"))
             _append(f["particles/velocity"], _checked(snap.velocity, (n, 2), "velocity"))
@@ -120,6 +187,10 @@ class HDF5Recorder(Recorder):
             group = f["probes"][name]
             _append(group["time"], snap.time)
             _append(group["value"], _checked(value, (len(spec.components),), f"probe {name!r}"))
+        for event in snap.events:
+            _append_event(f["probes"][event.probe]["events"], event)
+        if info.blocks:
+            self._write_blocks(f, snap)
         self._write_pending_steps()
         f.flush()
 
@@ -153,6 +224,22 @@ class HDF5Recorder(Recorder):
         steps, self._pending_steps = self._pending_steps, []
         for name in SOLVER_DATASETS:
             _append_block(f["solver"][name], np.array([getattr(s, name) for s in steps]))
+
+
+def _open_event_log(group: h5py.Group) -> None:
+    """``events/`` of an event probe: one row per event (time, block, displacement, rotation)."""
+    events = group.create_group("events")
+    _series(events, "time", (), np.float64, "s")
+    _series(events, "block", (), h5py.string_dtype(), "1")
+    _series(events, "displacement", (), np.float64, "m")
+    _series(events, "rotation", (), np.float64, "rad")
+
+
+def _append_event(events: h5py.Group, event) -> None:
+    _append(events["time"], event.time)
+    _append(events["block"], event.block)
+    _append(events["displacement"], event.displacement)
+    _append(events["rotation"], event.rotation)
 
 
 def _series(group: h5py.Group, name: str, row_shape: tuple[int, ...], dtype, units: str) -> h5py.Dataset:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Recorder, RunInfo, Snapshot, StepStats
+from .base import BlockState, Recorder, RunInfo, Snapshot, StepStats
 
 __all__ = ["MemoryRecorder"]
 
@@ -32,6 +32,10 @@ class MemoryRecorder(Recorder):
             velocity=np.array(snap.velocity, dtype=np.float64),
             pressure=np.array(snap.pressure, dtype=np.float64),
             probes={name: np.array(value, dtype=np.float64) for name, value in snap.probes.items()},
+            blocks=None if snap.blocks is None else BlockState(**{
+                key: None if value is None else np.array(value, dtype=np.float64)
+                for key, value in vars(snap.blocks).items()}),
+            events=tuple(snap.events),
         ))
 
     def close(self, status: str) -> None:
@@ -58,6 +62,16 @@ class MemoryRecorder(Recorder):
         t = np.array([f.time for f in frames], dtype=np.float64)
         values = np.array([f.probes[name] for f in frames], dtype=np.float64).reshape(len(frames), components)
         return t, values
+
+    def block_series(self, name: str, quantity: str) -> tuple[np.ndarray, np.ndarray]:
+        """(times [s], values [k, ...]) of one ``BlockState`` field of block ``name`` over the frames."""
+        index = [b.name for b in self.info.blocks].index(name)
+        t = np.array([f.time for f in self.frames], dtype=np.float64)
+        return t, np.array([getattr(f.blocks, quantity)[index] for f in self.frames], dtype=np.float64)
+
+    def events(self) -> list:
+        """Every event of the run, in order."""
+        return [event for f in self.frames for event in f.events]
 
     def solver_series(self, field: str) -> tuple[np.ndarray, np.ndarray]:
         """(times [s], values) of one StepStats field over all recorded steps."""

@@ -7,8 +7,20 @@ documented in ``docs/output.md``; in short:
 - ``world/domain``    static LineStrips2D, the domain outline
 - ``world/walls``     static Points2D, wall particles grey and dummy particles darker grey
 - ``world/fluid``     Points2D per frame, coloured by pressure on the fixed scale [0, pressure_color_max] Pa
-- ``probes/<name>``   Scalars per frame (a velocity probe has two series, u and w)
-- ``solver/<field>``  Scalars per step: ppe_iterations, ppe_residual, dt, max_speed, particle_count
+- ``world/wall_segments``  static LineStrips2D, the wall surfaces blocks touch (scenes with blocks)
+- ``world/supports``  static Points2D, fixed support discs
+- ``world/blocks/<name>``  Transform3D per frame carrying the block's pose (translation r_G, rotation θ about z);
+  below it, static in the body frame: ``outline`` (LineStrips2D) and, with ``output.block_particles``,
+  ``particles`` (Points2D)
+- ``world/contacts``  Arrows2D per frame: the strongest ``output.contact_arrows`` contacts, force on the block
+  particle, length = force × ``contact_force_scale``
+- ``probes/<name>``   Scalars per frame (a velocity probe has two series, u and w; a block_pose probe has
+  ``probes/<name>/<component>`` series because its components have different units)
+- ``blocks/<quantity>/<name>``  Scalars per frame per block: x, z [m], angle [deg], speed [m/s],
+  contact_force (magnitude) [N/m], contact_torque [N m/m]
+- ``events/<probe>``  TextLog, one entry per event (a block starting to move), at the event's own sim_time
+- ``solver/<field>``  Scalars per step: ppe_iterations, ppe_residual, dt, max_speed, particle_count (with fluid);
+  block_max_speed, contact_count, max_overlap (with blocks)
 
 Everything under ``world`` is logged in simulation coordinates (x, z) [m]. Rerun's 2D views draw +y downwards
 and have no setting for the opposite, so the static transform on ``world`` scales y by -1 and the 2D view's
@@ -47,6 +59,17 @@ SOLVER_SERIES: dict[str, str] = {
     "max_speed": "m/s",
     "particle_count": "1",
 }
+FLUID_SERIES = ("ppe_iterations", "ppe_residual", "max_speed", "particle_count")
+BLOCK_SERIES: dict[str, str] = {"block_max_speed": "m/s", "contact_count": "1", "max_overlap": "d0"}
+
+# Per-block time series: quantity -> units.
+BLOCK_QUANTITIES: dict[str, str] = {
+    "x": "m", "z": "m", "angle": "deg", "speed": "m/s", "contact_force": "N/m", "contact_torque": "N m/m",
+}
+BLOCK_COLOR = (230, 160, 40)
+FIXED_BLOCK_COLOR = (120, 120, 160)
+SUPPORT_COLOR = (110, 90, 70)
+CONTACT_COLOR = (220, 40, 40)
 
 WALL_COLOR = (150, 150, 150)
 DUMMY_COLOR = (85, 85, 85)
@@ -121,13 +144,40 @@ class RerunRecorder(Recorder):
         rec.log("world/walls", rr.Points2D(position, colors=colors, radii=self._radius), static=True)
 
         for spec in info.probes:
-            if len(spec.components) == 1:
-                names = [f"{spec.name} [{spec.units}]"]
+            if spec.component_units:
+                for index, component in enumerate(spec.components):
+                    rec.log(f"probes/{spec.name}/{component}",
+                            rr.SeriesLines(names=[f"{spec.name} {component} [{spec.unit_of(index)}]"]), static=True)
+            elif len(spec.components) == 1:
+                rec.log(f"probes/{spec.name}", rr.SeriesLines(names=[f"{spec.name} [{spec.units}]"]), static=True)
             else:
                 names = [f"{spec.name} {c} [{spec.units}]" for c in spec.components]
-            rec.log(f"probes/{spec.name}", rr.SeriesLines(names=names), static=True)
-        for field, units in SOLVER_SERIES.items():
+                rec.log(f"probes/{spec.name}", rr.SeriesLines(names=names), static=True)
+        for field, units in solver_series(info).items():
             rec.log(f"solver/{field}", rr.SeriesLines(names=[f"{field} [{units}]"]), static=True)
+        if info.blocks:
+            self._log_static_blocks(info)
+
+    def _log_static_blocks(self, info: RunInfo) -> None:
+        rec = self._rec
+        if info.wall_segments is not None and len(info.wall_segments):
+            rec.log("world/wall_segments", rr.LineStrips2D(np.asarray(info.wall_segments, np.float32),
+                                                           colors=[WALL_COLOR]), static=True)
+        if info.support_position is not None and len(info.support_position):
+            rec.log("world/supports", rr.Points2D(np.asarray(info.support_position, np.float32),
+                                                  colors=[SUPPORT_COLOR], radii=0.5 * info.block_spacing),
+                    static=True)
+        for spec in info.blocks:
+            outline = np.vstack([spec.outline, spec.outline[:1]]).astype(np.float32)
+            color = FIXED_BLOCK_COLOR if spec.fixed else BLOCK_COLOR
+            rec.log(f"world/blocks/{spec.name}/outline", rr.LineStrips2D([outline], colors=[color]), static=True)
+            if info.block_particles:
+                rec.log(f"world/blocks/{spec.name}/particles",
+                        rr.Points2D(np.asarray(spec.particle_offsets, np.float32), colors=[color],
+                                    radii=0.5 * info.block_spacing), static=True)
+            for quantity, units in BLOCK_QUANTITIES.items():
+                rec.log(f"blocks/{quantity}/{spec.name}", rr.SeriesLines(names=[f"{spec.name} [{units}]"]),
+                        static=True)
 
     def record_step(self, stats: StepStats) -> None:
         self._pending_steps.append(stats)
@@ -148,9 +198,45 @@ class RerunRecorder(Recorder):
         colors = map_scalar_to_rgb(pressure[fluid], 0.0, float(info.pressure_color_max))
         rec.log("world/fluid", rr.Points2D(position[fluid].astype(np.float32), colors=colors, radii=self._radius))
         for name, value in snap.probes.items():
-            info.probe(name)  # KeyError for an undeclared probe
-            rec.log(f"probes/{name}", rr.Scalars(np.asarray(value, dtype=np.float64).reshape(-1)))
+            spec = info.probe(name)  # KeyError for an undeclared probe
+            value = np.asarray(value, dtype=np.float64).reshape(-1)
+            if spec.component_units:
+                for component, item in zip(spec.components, value):
+                    rec.log(f"probes/{name}/{component}", rr.Scalars([item]))
+            else:
+                rec.log(f"probes/{name}", rr.Scalars(value))
+        if info.blocks:
+            self._log_blocks(snap)
+        for event in snap.events:
+            rec.set_time("sim_time", duration=float(event.time))
+            rec.log(f"events/{event.probe}", rr.TextLog(event.message, level="INFO"))
+        rec.set_time("sim_time", duration=float(snap.time))
         self._send_pending_steps()
+
+    def _log_blocks(self, snap: Snapshot) -> None:
+        rec, info, state = self._rec, self._info, snap.blocks
+        if state is None:
+            raise ValueError("snapshot has no block state but the run has blocks")
+        speed = np.linalg.norm(state.velocity, axis=1)
+        force = np.linalg.norm(state.contact_force, axis=1)
+        for index, spec in enumerate(info.blocks):
+            x, z = (float(v) for v in state.position[index])
+            angle = float(state.angle[index])
+            rec.log(f"world/blocks/{spec.name}", rr.Transform3D(
+                translation=[x, z, 0.0], rotation=rr.RotationAxisAngle(axis=[0.0, 0.0, 1.0], radians=angle)))
+            values = {"x": x, "z": z, "angle": np.degrees(angle), "speed": speed[index],
+                      "contact_force": force[index], "contact_torque": state.contact_torque[index]}
+            for quantity, value in values.items():
+                rec.log(f"blocks/{quantity}/{spec.name}", rr.Scalars([float(value)]))
+        points, forces = np.asarray(state.contact_points), np.asarray(state.contact_forces)
+        if len(points) and info.contact_arrows > 0:
+            strongest = np.argsort(-np.linalg.norm(forces, axis=1), kind="stable")[: info.contact_arrows]
+            rec.log("world/contacts", rr.Arrows2D(
+                origins=points[strongest].astype(np.float32),
+                vectors=(forces[strongest] * info.contact_force_scale).astype(np.float32),
+                colors=[CONTACT_COLOR], radii=0.1 * info.block_spacing))
+        else:
+            rec.log("world/contacts", rr.Clear(recursive=False))
 
     def close(self, status: str) -> None:
         rec, self._rec = self._rec, None
@@ -176,9 +262,17 @@ class RerunRecorder(Recorder):
             rr.TimeColumn("step", sequence=np.array([s.step for s in steps], dtype=np.int64)),
             rr.TimeColumn("sim_time", duration=np.array([s.time for s in steps], dtype=np.float64)),
         ]
-        for field in SOLVER_SERIES:
+        for field in solver_series(self._info):
             values = np.array([getattr(s, field) for s in steps], dtype=np.float64)
             rec.send_columns(f"solver/{field}", indexes=indexes, columns=rr.Scalars.columns(scalars=values))
+
+
+def solver_series(info: RunInfo) -> dict[str, str]:
+    """The solver statistics that mean something for this run (PPE only with fluid, contacts only with blocks)."""
+    series = {field: units for field, units in SOLVER_SERIES.items() if info.has_fluid or field not in FLUID_SERIES}
+    if info.blocks:
+        series.update(BLOCK_SERIES)
+    return series
 
 
 def build_blueprint(info: RunInfo) -> rrb.Blueprint:
@@ -196,16 +290,29 @@ def build_blueprint(info: RunInfo) -> rrb.Blueprint:
 
     by_units: dict[str, list[str]] = {}
     for spec in info.probes:
-        by_units.setdefault(spec.units, []).append(f"/probes/{spec.name}")
+        if spec.component_units:
+            for index, component in enumerate(spec.components):
+                by_units.setdefault(spec.unit_of(index), []).append(f"/probes/{spec.name}/{component}")
+        else:
+            by_units.setdefault(spec.units, []).append(f"/probes/{spec.name}")
     probe_views = [
         rrb.TimeSeriesView(name="probes" if len(by_units) == 1 else f"probes [{units}]",
                            origin="/probes", contents=paths)
         for units, paths in by_units.items()
     ]
     solver_views = rrb.Tabs(
-        *[rrb.TimeSeriesView(name=f"solver: {field}", origin=f"/solver/{field}") for field in SOLVER_SERIES],
+        *[rrb.TimeSeriesView(name=f"solver: {field}", origin=f"/solver/{field}") for field in solver_series(info)],
         name="solver", active_tab=0)
-    plots = rrb.Vertical(*probe_views, solver_views)
+    block_views = []
+    if info.blocks:
+        block_views.append(rrb.Tabs(
+            *[rrb.TimeSeriesView(name=f"blocks: {quantity} [{units}]", origin=f"/blocks/{quantity}")
+              for quantity, units in BLOCK_QUANTITIES.items()],
+            name="blocks", active_tab=0))
+    events = [f"/events/{spec.name}" for spec in info.probes if spec.kind == "block_motion"]
+    if events:
+        block_views.append(rrb.TextLogView(name="events", origin="/events"))
+    plots = rrb.Vertical(*probe_views, *block_views, solver_views)
     return rrb.Blueprint(
         rrb.Horizontal(scene, plots, column_shares=[3, 2]),
         rrb.BlueprintPanel(state="collapsed"),

@@ -1,5 +1,6 @@
-"""The only wiring code: scene → particles → solver → probes → ``Simulation``; and the ``check`` summary.
+"""The only wiring code: scene → particles and blocks → solvers → probes → ``Simulation``; the ``check`` summary.
 
+A scene builds only the physics it has: ``[[fluid]]`` regions make an MPS solver, blocks make a DEM solver.
 ``describe(scene)`` works on the host only (geometry and lattice sums), so ``tidemmps check`` compiles nothing.
 """
 
@@ -7,23 +8,85 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from tidemmps.dem.contact_law import ContactLaw, stability_limits
 from tidemmps.diagnostics.probes import build_probes
+from tidemmps.errors import SceneError
+from tidemmps.geometry.blocks import block_shapes, block_spacing, scene_support_points, wall_segments
 from tidemmps.geometry.lattice import DUMMY, FLUID, WALL, ParticleSet, build_particles, wall_layer_counts
 from tidemmps.mps.lattice_constants import lattice_constants
 from tidemmps.simulation import Clock, Simulation
 
 
+def has_fluid(scene) -> bool:
+    return bool(scene.fluid)
+
+
+def has_blocks(scene) -> bool:
+    return bool(scene.block or scene.block_row)
+
+
+def check_physics(scene) -> None:
+    """The scene has something to simulate, and no combination this version cannot couple yet."""
+    if not has_fluid(scene) and not has_blocks(scene):
+        raise SceneError(scene.source_path, "fluid", "the scene has neither [[fluid]] regions nor blocks")
+    if has_fluid(scene) and has_blocks(scene):
+        raise SceneError(scene.source_path, "block",
+                         "blocks in water need the fluid-block coupling, which this version does not have yet; "
+                         "remove the [[fluid]] regions or the blocks")
+
+
 def build_particle_set(scene) -> ParticleSet:
+    """The MPS particles (fluid, wall, dummy); empty for a scene without fluid."""
+    if not has_fluid(scene):
+        empty = np.zeros((0, 2))
+        return ParticleSet(empty, empty, np.zeros(0, np.int8))
     m = scene.mps
     wall, total = wall_layer_counts(m.radius_density, m.radius_laplacian)
     return build_particles(scene, wall, total)
 
 
 def clock_of(scene) -> Clock:
+    """Courant limit on the finest spacing present; viscous limit only with fluid."""
     t = scene.time
+    spacings = ([scene.mps.particle_spacing] if has_fluid(scene) else []) + \
+               ([block_spacing(scene)] if has_blocks(scene) else [])
     return Clock(stop=t.stop, dt_max=t.dt, courant=t.courant, viscous_number=t.viscous_number,
-                 spacing=scene.mps.particle_spacing, viscosity=scene.physics.viscosity,
+                 spacing=min(spacings or [scene.mps.particle_spacing]),
+                 viscosity=scene.physics.viscosity if has_fluid(scene) else 0.0,
                  output_interval=scene.output.interval)
+
+
+def contact_law(scene) -> ContactLaw:
+    d = scene.dem
+    return ContactLaw(alpha_kn=d.alpha_kn, alpha_cn=d.alpha_cn, alpha_ks=d.alpha_ks, alpha_cs=d.alpha_cs,
+                      reference_dt=d.reference_dt, friction=d.friction, normal_spring=d.normal_spring)
+
+
+def check_dem_stability(scene, shapes) -> dict:
+    """Refuse (SceneError on ``dem.substeps``) a DEM sub-step above the critical step of any contact kind."""
+    law = contact_law(scene)
+    dt_dem = scene.time.dt / scene.dem.substeps
+    limits = stability_limits(law, [s.particle_mass for s in shapes])
+    worst = min(limits, key=lambda limit: limit.critical_dt)
+    if dt_dem > worst.critical_dt:
+        needed = math.ceil(scene.time.dt / worst.critical_dt)
+        raise SceneError(
+            scene.source_path, "dem.substeps",
+            f"dt_DEM = time.dt / dem.substeps = {dt_dem:.3g} s exceeds the critical step {worst.critical_dt:.3g} s "
+            f"of {worst.pair} {worst.component} contacts; raise dem.substeps to at least {needed} "
+            f"(or lower time.dt, dem.alpha_k{worst.component[0]} or dem.alpha_c{worst.component[0]})")
+    return {"dt_dem_s": dt_dem, "critical_dt_s": worst.critical_dt, "critical_contact": f"{worst.pair} {worst.component}"}
+
+
+def dem_settings(scene):
+    from tidemmps.dem.solver import DEMSettings
+
+    d, dom = scene.dem, scene.domain
+    return DEMSettings(particle_spacing=block_spacing(scene), substeps=d.substeps, law=contact_law(scene),
+                       gravity=scene.physics.gravity, max_speed=d.max_speed, max_overlap=d.max_overlap,
+                       bounds=(dom.x_min, dom.x_max, dom.z_min, dom.z_max))
 
 
 def mps_settings(scene):
@@ -43,12 +106,21 @@ def mps_settings(scene):
 
 
 def build_simulation(scene, particles: ParticleSet | None = None) -> Simulation:
-    """Allocate the fields and compile-ready solver for ``scene`` (the Taichi runtime must be initialised)."""
-    from tidemmps.mps.solver import MPSSolver
+    """Allocate the fields and compile-ready solvers for ``scene`` (the Taichi runtime must be initialised)."""
+    check_physics(scene)
+    fluid = blocks = None
+    shapes = block_shapes(scene)
+    if has_fluid(scene):
+        from tidemmps.mps.solver import MPSSolver
 
-    particles = build_particle_set(scene) if particles is None else particles
-    solver = MPSSolver(particles, mps_settings(scene))
-    return Simulation(solver, build_probes(scene), clock_of(scene))
+        particles = build_particle_set(scene) if particles is None else particles
+        fluid = MPSSolver(particles, mps_settings(scene))
+    if shapes:
+        from tidemmps.dem.solver import DEMSolver
+
+        check_dem_stability(scene, shapes)
+        blocks = DEMSolver(shapes, scene_support_points(scene), wall_segments(scene), dem_settings(scene))
+    return Simulation(fluid, blocks, build_probes(scene, shapes), clock_of(scene))
 
 
 def fluid_height(particles: ParticleSet, spacing: float) -> float:
@@ -65,7 +137,8 @@ def pressure_color_max(scene, particles: ParticleSet) -> float:
 
 
 def describe(scene, particles: ParticleSet | None = None) -> dict:
-    """What ``scene`` would build: particle counts, n0 and λ, Δt and its Courant and viscous numbers."""
+    """What ``scene`` would build: particle counts, n0 and λ, Δt and its Courant and viscous numbers; blocks."""
+    check_physics(scene)
     particles = build_particle_set(scene) if particles is None else particles
     m, l0 = scene.mps, scene.mps.particle_spacing
     cn, cl = lattice_constants(m.radius_density, l0), lattice_constants(m.radius_laplacian, l0)
@@ -84,4 +157,21 @@ def describe(scene, particles: ParticleSet | None = None) -> dict:
         "courant_at_dt_max": speed * clock.dt_max / l0, "courant_at_dt": speed * dt / l0,
         "viscous_number_at_dt": scene.physics.viscosity * dt / l0**2,
         "pressure_solver": m.pressure_solver, "solver_tolerance": m.solver_tolerance,
+        "fluid": has_fluid(scene), "blocks": describe_blocks(scene),
     }
+
+
+def describe_blocks(scene) -> dict | None:
+    """Block counts, masses, contact constants and the DEM stability margin; ``None`` without blocks."""
+    shapes = block_shapes(scene)
+    if not shapes:
+        return None
+    law = contact_law(scene)
+    m = min(s.particle_mass for s in shapes)
+    kn, eta_n, ks, eta_s = law.constants(m)
+    return {"count": len(shapes), "particles": sum(s.particle_count for s in shapes),
+            "supports": len(scene_support_points(scene)), "wall_segments": len(wall_segments(scene)),
+            "spacing_m": block_spacing(scene), "mass_min_kg_per_m": min(s.mass for s in shapes),
+            "mass_max_kg_per_m": max(s.mass for s in shapes), "particle_mass_kg_per_m": m,
+            "kn": kn, "eta_n": eta_n, "ks": ks, "eta_s": eta_s, "substeps": scene.dem.substeps,
+            **check_dem_stability(scene, shapes)}

@@ -69,7 +69,30 @@ class ColumnHeightProbe(_Probe):
     z_floor: float | None = Field(None, description="Floor elevation [m]; unset = domain z_min.")
 
 
+class BlockPoseProbe(_Probe):
+    """``[[probe]] kind = "block_pose"``: a block's centroid x, z [m] and angle [rad]."""
+
+    kind: Literal["block_pose"] = Field("block_pose", description="Probe type.")
+    block: str = Field(description="Name of the block.")
+
+
+class BlockMotionProbe(_Probe):
+    """``[[probe]] kind = "block_motion"``: an event log of the blocks that start to move.
+
+    An event is logged the first time a block's centroid has moved more than ``displacement`` from its initial
+    position, or it has turned more than ``rotation_deg``; the value recorded per frame is the number of blocks
+    that have moved so far.
+    """
+
+    kind: Literal["block_motion"] = Field("block_motion", description="Probe type.")
+    displacement: float = Field(0.0, ge=0, description="Centroid displacement threshold [m]; 0 = d0 / 2.")
+    rotation_deg: float = Field(5.0, gt=0, description="Rotation threshold [deg].")
+    blocks: list[str] = Field(default_factory=list, description="Blocks watched; empty = every block.")
+
+
 Probe = Annotated[
-    Union[PressureProbe, VelocityProbe, WaterLevelProbe, FrontProbe, ColumnHeightProbe], Field(discriminator="kind")
+    Union[PressureProbe, VelocityProbe, WaterLevelProbe, FrontProbe, ColumnHeightProbe, BlockPoseProbe,
+          BlockMotionProbe],
+    Field(discriminator="kind"),
 ]
 

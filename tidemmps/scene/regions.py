@@ -9,6 +9,16 @@ from pydantic import Field, field_validator
 from tidemmps.scene.base import Point, SceneModel, require_above_min
 
 
+def require_non_zero_area(points: list[list[float]]) -> list[list[float]]:
+    """Field validator for polygon vertices: the closed outline must enclose a non-zero area."""
+    twice_area = sum(x0 * z1 - x1 * z0 for (x0, z0), (x1, z1) in zip(points, points[1:] + points[:1]))
+    xs, zs = [p[0] for p in points], [p[1] for p in points]
+    extent = max(max(xs) - min(xs), max(zs) - min(zs))
+    if abs(twice_area) <= 1e-12 * extent**2:
+        raise ValueError("polygon has zero area")
+    return points
+
+
 class _Rectangle(SceneModel):
     """An axis-aligned rectangle [m]."""
 
@@ -30,15 +40,7 @@ class _Polygon(SceneModel):
     kind: str
     points: list[Point] = Field(min_length=3, description="Vertices [[x, z], ...] [m]; at least 3, non-zero area.")
 
-    @field_validator("points")
-    @classmethod
-    def _non_zero_area(cls, points: list[list[float]]) -> list[list[float]]:
-        twice_area = sum(x0 * z1 - x1 * z0 for (x0, z0), (x1, z1) in zip(points, points[1:] + points[:1]))
-        xs, zs = [p[0] for p in points], [p[1] for p in points]
-        extent = max(max(xs) - min(xs), max(zs) - min(zs))
-        if abs(twice_area) <= 1e-12 * extent**2:
-            raise ValueError("polygon has zero area")
-        return points
+    _non_zero_area = field_validator("points")(require_non_zero_area)
 
     def corners(self) -> list[list[float]]:
         """The vertices [m]."""

@@ -16,8 +16,10 @@ from pydantic import BaseModel, Field, PrivateAttr, ValidationInfo, field_valida
 from pydantic_core import PydanticUndefined
 
 from tidemmps.scene.base import Point, SceneModel, SceneValueError, inline_toml, require_above_min
+from tidemmps.scene.blocks import Block, BlockPolygon, BlockRectangle, BlockRow, DEMConfig, Support
 from tidemmps.scene.probes import (
-    PROBE_NAME_PATTERN, ColumnHeightProbe, FrontProbe, PressureProbe, Probe, VelocityProbe, WaterLevelProbe,
+    PROBE_NAME_PATTERN, BlockMotionProbe, BlockPoseProbe, ColumnHeightProbe, FrontProbe, PressureProbe, Probe,
+    VelocityProbe, WaterLevelProbe,
 )
 from tidemmps.scene.regions import FluidBox, FluidPolygon, FluidRegion, WallBox, WallPolygon, WallPolyline, WallRegion
 
@@ -25,7 +27,8 @@ __all__ = [
     "SCHEMA_VERSION", "LIST_VARIANTS", "Scene", "DomainConfig", "TimeConfig", "PhysicsConfig", "MPSConfig",
     "OutputConfig", "FluidBox", "FluidPolygon", "FluidRegion", "WallBox", "WallPolygon", "WallPolyline",
     "WallRegion", "PressureProbe", "VelocityProbe", "WaterLevelProbe", "FrontProbe", "ColumnHeightProbe", "Probe",
-    "PROBE_NAME_PATTERN", "Point", "SceneModel", "SceneValueError", "schema_reference_markdown",
+    "PROBE_NAME_PATTERN", "DEMConfig", "Block", "BlockRectangle", "BlockPolygon", "BlockRow", "Support",
+    "BlockPoseProbe", "BlockMotionProbe", "Point", "SceneModel", "SceneValueError", "schema_reference_markdown",
 ]
 
 SCHEMA_VERSION = 1
@@ -131,6 +134,11 @@ class OutputConfig(SceneModel):
         0.0, ge=0, description="Pressure at the top of the colour scale [Pa]; 0 = rho g H of the initial fluid."
     )
     particles: bool = Field(True, description="Store per-frame particle state (positions, velocities, pressures).")
+    block_particles: bool = Field(False, description="Also draw (rerun) and store (HDF5) every block particle per frame.")
+    contact_force_scale: float = Field(
+        0.0, ge=0, description="Contact-force arrow length per force [m per N/m]; 0 = the heaviest block's weight "
+        "draws as long as its longest side.")
+    contact_arrows: int = Field(200, ge=0, description="The strongest contacts drawn as arrows per frame [-].")
 
 
 
@@ -144,7 +152,10 @@ LIST_VARIANTS: dict[str, dict[str, type[SceneModel]]] = {
     "fluid": _variants(FluidRegion),
     "wall": _variants(WallRegion),
     "probe": _variants(Probe),
+    "block": _variants(Block),
 }
+# Arrays of tables with one form (no ``kind`` choice).
+PLAIN_LISTS: dict[str, type[SceneModel]] = {"block_row": BlockRow, "support": Support}
 
 
 class Scene(SceneModel):
@@ -158,9 +169,13 @@ class Scene(SceneModel):
     physics: PhysicsConfig = Field(default_factory=PhysicsConfig, description="Fluid properties and gravity.")
     mps: MPSConfig = Field(default_factory=MPSConfig, description="Resolution and MPS scheme.")
     output: OutputConfig = Field(default_factory=OutputConfig, description="Output files and frequency.")
+    dem: DEMConfig = Field(default_factory=DEMConfig, description="Block contact model and sub-stepping.")
     fluid: list[FluidRegion] = Field(default_factory=list, description="Regions filled with fluid.")
     wall: list[WallRegion] = Field(default_factory=list, description="Solid walls.")
     probe: list[Probe] = Field(default_factory=list, description="Measurements recorded at every output frame.")
+    block: list[Block] = Field(default_factory=list, description="Rigid blocks, one per entry.")
+    block_row: list[BlockRow] = Field(default_factory=list, description="Rows and layers of equal blocks along a line.")
+    support: list[Support] = Field(default_factory=list, description="Fixed rows of support discs for blocks.")
     _source_path: str = PrivateAttr("<dict>")
 
     @property
@@ -191,13 +206,41 @@ class Scene(SceneModel):
         for index, region in enumerate(self.fluid):
             if not all(domain.contains(x, z) for x, z in region.corners()):
                 raise SceneValueError(f"fluid[{index}]", f"region lies outside the domain {domain.describe()}")
+        blocks = self._check_blocks()
         seen: set[str] = set()
         for index, probe in enumerate(self.probe):
             if probe.name in seen:
                 raise SceneValueError(f"probe[{index}].name", f"duplicate probe name '{probe.name}'")
             seen.add(probe.name)
             self._check_probe_position(index, probe)
+            for name in getattr(probe, "blocks", None) or ([probe.block] if hasattr(probe, "block") else []):
+                if name not in blocks:
+                    key = "blocks" if hasattr(probe, "blocks") else "block"
+                    raise SceneValueError(f"probe[{index}].{key}", f"no block named '{name}'")
         return self
+
+    def _check_blocks(self) -> set[str]:
+        """Blocks buildable on the d0 lattice, uniquely named, inside the domain; returns the block names."""
+        from tidemmps.geometry.blocks import block_shape, block_spacing, row_shapes
+
+        spacing = block_spacing(self)
+        sources = [(f"block[{i}]", block, block_shape) for i, block in enumerate(self.block)]
+        sources += [(f"block_row[{i}]", row, row_shapes) for i, row in enumerate(self.block_row)]
+        seen: set[str] = set()
+        for key, entry, build in sources:
+            try:
+                shapes = build(entry, spacing)
+            except ValueError as exc:
+                raise SceneValueError(key, str(exc)) from None
+            if not shapes:
+                raise SceneValueError(key, "no block fits between start and end")
+            for shape in shapes:
+                if shape.name in seen:
+                    raise SceneValueError(f"{key}.name", f"duplicate block name '{shape.name}'")
+                seen.add(shape.name)
+                if not all(self.domain.contains(x, z) for x, z in shape.world_outline()):
+                    raise SceneValueError(key, f"block '{shape.name}' lies outside the domain {self.domain.describe()}")
+        return seen
 
     def _check_probe_position(self, index: int, probe: Probe) -> None:
         domain = self.domain
@@ -246,7 +289,8 @@ def _constraint_text(field) -> str:
 def _rows(table: str, model: type[SceneModel]) -> list[str]:
     rows = []
     for key, field in model.model_fields.items():
-        if isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel) or key in LIST_VARIANTS:
+        if isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel) or key in LIST_VARIANTS \
+                or key in PLAIN_LISTS:
             continue
         cells = [table, f"`{key}`", _type_name(field.annotation), _default_text(key, field), _constraint_text(field)]
         cells.append((field.description or "").replace("|", "\\|"))
@@ -261,10 +305,11 @@ def schema_reference_markdown() -> str:
         "",
         "Generated by `tidemmps.scene.schema.schema_reference_markdown()`; do not edit by hand.",
         "Every scene file starts with `schema_version = 1`. Values are SI. Unknown keys are errors.",
-        'Arrays of tables (`[[fluid]]`, `[[wall]]`, `[[probe]]`) choose their variant with `kind = "..."`.',
+        'Arrays of tables (`[[fluid]]`, `[[wall]]`, `[[probe]]`, `[[block]]`) choose their variant with `kind = "..."`.',
         "Override any key on the command line with `--set table.key=value` (arrays: `probe[0].x=0.1`).",
-        "Across tables: fluid regions and probe positions must lie inside `[domain]` (walls may extend outside),",
-        "probe names must be unique, and two particle spacings must fit across the domain.",
+        "Across tables: fluid regions, blocks and probe positions must lie inside `[domain]` (walls may extend",
+        "outside), probe and block names must be unique, block sides must be whole multiples of d0, and two",
+        "particle spacings must fit across the domain. `[[block_row]]` names its blocks `<name>_<layer>_<index>`.",
         "",
         "| table | key | type | default | constraint | description |",
         "|---|---|---|---|---|---|",
@@ -276,5 +321,7 @@ def schema_reference_markdown() -> str:
     for key, variants in LIST_VARIANTS.items():
         for kind, model in variants.items():
             lines += _rows(f'[[{key}]] kind="{kind}"', model)
+    for key, model in PLAIN_LISTS.items():
+        lines += _rows(f"[[{key}]]", model)
     lines.append("")
     return "\n".join(lines)

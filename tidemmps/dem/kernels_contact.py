@@ -1,0 +1,188 @@
+"""DEM kernels: candidate lists, one contact sub-step (forces + symplectic Euler), rigid rebuild of particles.
+
+Contact forces are gathered per block particle: particle k evaluates every contact it is in and adds the force
+on *itself* to its block. A pair of block particles is therefore evaluated from both sides; with the contact
+point at the midpoint of the two centres, the normal n_lk = −n_kl, the tangent t_lk = −t_kl and the relative
+velocity v_lk = −v_kl are exact negations in floating point, both sides hold the same spring history, and the two
+forces are exactly opposite (action = reaction) without any write to the partner. Physics: physics.md §5.3, §6.
+"""
+
+import taichi as ti
+
+from tidemmps import runtime
+from tidemmps.dem.fields import CANDIDATE_SLOTS, HISTORY_SLOTS
+
+
+@ti.func
+def cross(a, b):
+    """2-D cross product a × b = a_x b_z − a_z b_x."""
+    return a[0] * b[1] - a[1] * b[0]
+
+
+@ti.func
+def perp(a):
+    """ẑ × a = (−a_z, a_x): the velocity of a point at arm ``a`` on a body turning at unit rate."""
+    return ti.Vector([-a[1], a[0]])
+
+
+@ti.func
+def point_velocity(f, b, point):
+    return f.vel[b] + f.omega[b] * perp(point - f.pos[b])
+
+
+@ti.kernel
+def gather_candidates(f: ti.template(), cells: ti.template(), radius: float) -> ti.i32:
+    """For every block particle, the particles of *other* blocks and the supports within ``radius``."""
+    overflow = 0
+    r2 = radius * radius
+    for k in range(f.particle_count):
+        xk = f.x[k]
+        owner = f.owner[k]
+        ck = cells.cell_coords(xk)
+        count = 0
+        for dx, dz in ti.ndrange((-1, 2), (-1, 2)):
+            cx, cz = ck[0] + dx, ck[1] + dz
+            if 0 <= cx < cells.nx and 0 <= cz < cells.nz:
+                c = cx * cells.nz + cz
+                for s in range(cells.cell_start[c], cells.cell_start[c + 1]):
+                    j = cells.sorted[s]
+                    d = f.x[j] - xk
+                    if f.owner[j] != owner and d.dot(d) < r2:
+                        if count < CANDIDATE_SLOTS:
+                            f.candidates[k, count] = j
+                        count += 1
+        if count > CANDIDATE_SLOTS:
+            overflow = ti.max(overflow, count)
+            count = CANDIDATE_SLOTS
+        f.candidate_count[k] = count
+    return overflow
+
+
+@ti.func
+def resolve_contact(f, c, cur: ti.i32, k: ti.i32, slot: ti.i32, partner: ti.i32, n, overlap: float, point,
+                    v_rel, mass: float, dt: float) -> ti.i32:
+    """Spring–dashpot force of one contact of particle k (physics.md §6.2); returns the next free slot.
+
+    ``n``: unit normal from k towards its partner; ``v_rel``: velocity of k relative to the partner at ``point``;
+    ``mass``: the particle mass the constants scale with.
+    """
+    e_n_old, e_s_old = 0.0, 0.0
+    for h in range(HISTORY_SLOTS):
+        if f.partner[cur, k, h] == partner:
+            e_n_old, e_s_old = f.e_n[cur, k, h], f.e_s[cur, k, h]
+    t = perp(n)
+    dz_n = v_rel.dot(n) * dt  # > 0 when approaching
+    dz_s = v_rel.dot(t) * dt
+    kn = c.alpha_kn * mass / c.reference_dt**2
+    ks = c.alpha_ks * mass / c.reference_dt**2
+    eta_n = c.alpha_cn * mass / c.reference_dt
+    eta_s = c.alpha_cs * mass / c.reference_dt
+    e_n = kn * overlap
+    if c.incremental:
+        e_n = e_n_old + kn * dz_n
+    next_slot = slot
+    if e_n > 0.0:  # no tension: a released contact forgets its history
+        e_s = e_s_old + ks * dz_s
+        d_n = eta_n * dz_n / dt
+        d_s = eta_s * dz_s / dt
+        if c.friction >= 0.0 and ti.abs(e_s) > c.friction * e_n:  # Coulomb slider
+            e_s = ti.math.sign(e_s) * c.friction * e_n
+            d_s = 0.0
+        normal = ti.max(e_n + d_n, 0.0)  # a dashpot never pulls
+        force = -normal * n - (e_s + d_s) * t
+        if slot < HISTORY_SLOTS:
+            out = 1 - cur
+            f.partner[out, k, slot] = partner
+            f.e_n[out, k, slot] = e_n
+            f.e_s[out, k, slot] = e_s
+            f.contact_point[k, slot] = point
+            f.contact_force[k, slot] = force
+        else:
+            ti.atomic_max(f.history_overflow[None], slot + 1)
+        b = f.owner[k]
+        f.force_contact[b] += force
+        f.torque_contact[b] += cross(point - f.pos[b], force)
+        ti.atomic_max(f.max_overlap[b], overlap)
+        next_slot = slot + 1
+    return next_slot
+
+
+@ti.kernel
+def substep(f: ti.template(), cur: ti.i32, dt: float):
+    """One DEM sub-step: contact forces from history set ``cur`` (new history into ``1 - cur``), then
+    V += Δt F/M, ω += Δt N/I, r_G += Δt V, θ += Δt ω for movable blocks, then particles rebuilt from the poses."""
+    c = f.const[None]
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for b in range(f.block_count):
+        f.force_contact[b] = ti.Vector([0.0, 0.0])
+        f.torque_contact[b] = 0.0
+    for k in range(f.particle_count):
+        b = f.owner[k]
+        xk = f.x[k]
+        mk = f.particle_mass[k]
+        slot = 0
+        for s in range(f.candidate_count[k]):
+            l = f.candidates[k, s]
+            d = f.x[l] - xk
+            dist = d.norm()
+            if 0.0 < dist < c.d0:
+                n = d / dist
+                point = xk + 0.5 * dist * n
+                v_rel = point_velocity(f, b, point)
+                mass = mk
+                if l < f.particle_count:
+                    bl = f.owner[l]
+                    v_rel -= point_velocity(f, bl, point)
+                    ml = f.particle_mass[l]
+                    mass = 2.0 * mk * ml / (mk + ml)
+                slot = resolve_contact(f, c, cur, k, slot, l, n, c.d0 - dist, point, v_rel, mass, dt)
+        for g in range(c.segment_count):
+            a, e = f.seg_a[g], f.seg_b[g]
+            ab = e - a
+            u = ti.math.clamp((xk - a).dot(ab) / ab.dot(ab), 0.0, 1.0)
+            foot = a + u * ab
+            d = foot - xk
+            dist = d.norm()
+            if 0.0 < dist < 0.5 * c.d0:
+                n = d / dist
+                slot = resolve_contact(f, c, cur, k, slot, f.particle_count + c.support_count + g, n,
+                                       0.5 * c.d0 - dist, foot, point_velocity(f, b, foot), mk, dt)
+        for h in range(HISTORY_SLOTS):
+            if h >= slot:
+                f.partner[1 - cur, k, h] = -1
+        f.contact_count[k] = ti.min(slot, HISTORY_SLOTS)
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for b in range(f.block_count):
+        if f.movable[b]:
+            force = f.force_contact[b] + f.force_ext[b] + f.mass[b] * c.gravity
+            torque = f.torque_contact[b] + f.torque_ext[b]
+            f.vel[b] += dt * force / f.mass[b]
+            f.omega[b] += dt * torque / f.inertia[b]
+            f.pos[b] += dt * f.vel[b]
+            f.angle[b] += dt * f.omega[b]
+    for k in range(f.particle_count):
+        place_particle(f, k)
+
+
+@ti.func
+def place_particle(f, k):
+    """r_k = r_G + R(θ) q⁰_k, u_k = V + ω ẑ × R(θ) q⁰_k: particles follow their block, never integrated alone."""
+    b = f.owner[k]
+    cs, sn = ti.cos(f.angle[b]), ti.sin(f.angle[b])
+    q = f.offset[k]
+    arm = ti.Vector([cs * q[0] - sn * q[1], sn * q[0] + cs * q[1]])
+    f.x[k] = f.pos[b] + arm
+    f.v[k] = f.vel[b] + f.omega[b] * perp(arm)
+
+
+@ti.kernel
+def rebuild_particles(f: ti.template()):
+    for k in range(f.particle_count):
+        place_particle(f, k)
+
+
+@ti.kernel
+def reset_max_overlap(f: ti.template()):
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for b in range(f.block_count):
+        f.max_overlap[b] = 0.0
