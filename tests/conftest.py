@@ -72,3 +72,17 @@ def shared_data() -> Path:
     if not path.is_dir():
         pytest.fail(f"reference data not found at {path}")
     return path
+
+
+def run_in_memory(scene, **run_kwargs):
+    """Build ``scene``, run it to its stop time into a MemoryRecorder (opened with the real RunInfo); returns
+    ``(simulation, recorder)``."""
+    from tidemmps.recorders import MemoryRecorder
+    from tidemmps.run import run_info
+    from tidemmps.scene.build import build_particle_set, build_simulation
+
+    simulation = build_simulation(scene)
+    recorder = MemoryRecorder()
+    recorder.open(run_info(scene, build_particle_set(scene), simulation))
+    simulation.run(recorder, **run_kwargs)
+    return simulation, recorder

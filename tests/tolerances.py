@@ -31,3 +31,19 @@ DAM_BREAK_HEIGHT_REL = 0.08  # issue 2: column height h/2L within 8 % for τ ≤
 # One common time shift, in T = t√(2g/L) units, added to the model time for both comparisons (the experiment's
 # release delays its start; issue 2 allows ΔT ≤ 0.3). Chosen once from the front record at L/40, not per test.
 DAM_BREAK_TIME_SHIFT_T = 0.2
+
+# --- DEM blocks (issue 3) ---------------------------------------------------------------------------------
+MASS_PROPERTIES_REL = 1e-12  # lattice sums of a rectangle equal ρWH and M(W²+H²)/12 exactly, up to round-off
+INCLINE_ACCELERATION_REL = 0.03  # issue 3: sliding block within 3 % of g (sin θ − μ cos θ)
+# A sticking block moves only by the elastic deflection of its contacts while it settles (≈ 0.01 d0 measured at
+# 20°); slip of one spacing's hundredth over the remaining seconds would already show as an order more.
+INCLINE_STICK_DRIFT_D0 = 0.01  # [d0] centroid travel between t = 1 s and t = 5 s when tan θ < μ
+SUBSTEP_CHANGE_REL = 0.01  # issue 3: the incline acceleration with 20 sub-steps vs 10
+RESTITUTION_REL = 0.10  # issue 3: measured restitution vs the contact law's continuous-time prediction
+STACK_CREEP_D0 = 0.01  # issue 3: [d0] creep of a resting stack over 10 s (after 1 s of settling)
+# Free motion and pairwise contacts conserve momentum exactly in the symplectic update (forces are equal and
+# opposite at one point); what remains is round-off of a few thousand sums in f64.
+MOMENTUM_CONSERVATION_REL = 1e-9
+# A flat drop of a symmetric block: spin only from round-off in the force sums (parallel atomic adds in changing
+# order), amplified by the rocking mode of the contact springs. Relative to v_impact / (half the block width).
+SYMMETRIC_SPIN_REL = 1e-8

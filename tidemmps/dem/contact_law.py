@@ -54,15 +54,16 @@ class StabilityLimit:
     critical_dt: float  # [s]
 
 
-def stability_limits(law: ContactLaw, particle_masses: list[float]) -> list[StabilityLimit]:
-    """The critical step of every contact kind that can occur between particles of the given masses."""
+def stability_limits(law: ContactLaw, particle_masses: list[float], block_pairs: bool = True) -> list[StabilityLimit]:
+    """The critical step of every contact kind that can occur between particles of the given masses
+    (block–block kinds only with ``block_pairs``, i.e. when the scene has two blocks or more)."""
     limits = []
     masses = sorted(set(particle_masses))
     for m in masses:
         kn, en, ks, es = law.constants(m)
         limits.append(StabilityLimit("block-wall", "normal", critical_step(kn, en, m)))
         limits.append(StabilityLimit("block-wall", "shear", critical_step(ks, es, m)))
-    for i, mk in enumerate(masses):
+    for i, mk in enumerate(masses if block_pairs else []):
         for ml in masses[i:]:
             pair_mass = 2.0 * mk * ml / (mk + ml)
             reduced = mk * ml / (mk + ml)
@@ -72,15 +73,31 @@ def stability_limits(law: ContactLaw, particle_masses: list[float]) -> list[Stab
     return limits
 
 
-def restitution(law: ContactLaw, mass: float, fixed_partner: bool = True) -> float:
-    """Coefficient of restitution of a head-on normal impact predicted by the linear spring–dashpot law.
+def flat_impact_restitution(law: ContactLaw, particle_mass: float, block_mass: float, contact_count: int,
+                            impact_speed: float, gravity: float) -> float:
+    """Restitution of a rigid block landing flat on ``contact_count`` simultaneous particle contacts, predicted
+    by the continuous contact law (the reference the DEM integration must reproduce).
 
-    Continuous-time result for an under-damped contact released when the force (spring + dashpot) returns to zero
-    is approximated by the classic e = exp(−ζ π / √(1 − ζ²)); an over-damped contact (ζ ≥ 1) gives e = 0.
+    Solves M ẍ = M g − N max(k_n x + η_n ẋ, 0) for the overlap x from x = 0, ẋ = ``impact_speed`` (a dashpot never
+    pulls, so the block leaves when the force returns to zero), and returns the largest upward speed over the largest
+    downward speed along the way. Only the normal law acts (no rotation in a flat, symmetric impact).
     """
-    kn, en, _, _ = law.constants(mass)
-    mu = mass if fixed_partner else mass / 2.0
-    zeta = en / (2.0 * math.sqrt(kn * mu))
-    if zeta >= 1.0:
-        return 0.0
-    return math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta * zeta))
+    from scipy.integrate import solve_ivp
+
+    kn, eta_n, _, _ = law.constants(particle_mass)
+    k, eta = contact_count * kn, contact_count * eta_n
+
+    def rhs(_t, y):
+        x, v = y
+        force = max(k * x + eta * v, 0.0) if x > 0.0 else 0.0
+        return [v, gravity - force / block_mass]
+
+    def released(_t, y):  # the force has returned to zero while the block moves up
+        return k * y[0] + eta * y[1] if y[1] < 0.0 else 1.0
+    released.terminal, released.direction = True, -1
+
+    period = 2.0 * math.pi / math.sqrt(k / block_mass)
+    sol = solve_ivp(rhs, (0.0, 20.0 * period), [0.0, impact_speed], events=released, rtol=1e-10, atol=1e-14,
+                    max_step=period / 200.0)
+    v = sol.y[1]
+    return float(max(0.0, -v.min()) / v.max())

@@ -13,6 +13,8 @@ import taichi as ti
 
 HISTORY_SLOTS = 8       # contacts one block particle can hold at once (on a lattice: at most ~4)
 CANDIDATE_SLOTS = 24    # particles of other blocks / supports within the list radius of one block particle
+# Below this many block particles the per-particle loops run on one thread on CPU: a parallel launch costs more.
+SERIAL_PARTICLE_LIMIT = 4096
 
 DEMConstants = ti.types.struct(
     d0=float,            # particle (contact) diameter [m]
@@ -48,7 +50,9 @@ class DEMFields:
         self.torque_ext = ti.field(float, b)             # held external torque [N m/m]
         self.force_contact = ti.Vector.field(2, float, b)  # contact force of the last sub-step [N/m]
         self.torque_contact = ti.field(float, b)         # contact torque of the last sub-step [N m/m]
-        self.max_overlap = ti.field(float, b)            # largest contact overlap since the last reset [m]
+        self.max_overlap = ti.field(float, b)            # largest overlap / reach since the last reset [-]
+        self.block_contacts = ti.field(ti.i32, b)        # contacts of the block's particles, last sub-step
+        self.packed = ti.field(float, (b, 9))           # host-check table, see kernels_contact.pack_block_state
         # particles
         self.x = ti.Vector.field(2, float, p + s)        # positions [m] (supports fixed)
         self.v = ti.Vector.field(2, float, p)    # velocities [m/s]

@@ -59,12 +59,13 @@ def gather_candidates(f: ti.template(), cells: ti.template(), radius: float) -> 
 
 
 @ti.func
-def resolve_contact(f, c, cur: ti.i32, k: ti.i32, slot: ti.i32, partner: ti.i32, n, overlap: float, point,
-                    v_rel, mass: float, dt: float) -> ti.i32:
+def resolve_contact(f, c, cur: ti.i32, k: ti.i32, slot: ti.i32, partner: ti.i32, n, overlap: float, reach: float,
+                    point, v_rel, mass: float, dt: float) -> ti.i32:
     """Spring–dashpot force of one contact of particle k (physics.md §6.2); returns the next free slot.
 
-    ``n``: unit normal from k towards its partner; ``v_rel``: velocity of k relative to the partner at ``point``;
-    ``mass``: the particle mass the constants scale with.
+    ``n``: unit normal from k towards its partner; ``overlap`` [m] out of ``reach`` (d0 for a particle pair,
+    d0/2 against a wall: at overlap = reach the centres meet or the centre reaches the wall line);
+    ``v_rel``: velocity of k relative to the partner at ``point``; ``mass``: the particle mass the constants scale with.
     """
     e_n_old, e_s_old = 0.0, 0.0
     for h in range(HISTORY_SLOTS):
@@ -85,10 +86,10 @@ def resolve_contact(f, c, cur: ti.i32, k: ti.i32, slot: ti.i32, partner: ti.i32,
         e_s = e_s_old + ks * dz_s
         d_n = eta_n * dz_n / dt
         d_s = eta_s * dz_s / dt
-        if c.friction >= 0.0 and ti.abs(e_s) > c.friction * e_n:  # Coulomb slider
-            e_s = ti.math.sign(e_s) * c.friction * e_n
-            d_s = 0.0
         normal = ti.max(e_n + d_n, 0.0)  # a dashpot never pulls
+        if c.friction >= 0.0 and ti.abs(e_s + d_s) > c.friction * normal:  # Coulomb slider
+            e_s = ti.math.sign(e_s + d_s) * c.friction * normal
+            d_s = 0.0
         force = -normal * n - (e_s + d_s) * t
         if slot < HISTORY_SLOTS:
             out = 1 - cur
@@ -102,20 +103,26 @@ def resolve_contact(f, c, cur: ti.i32, k: ti.i32, slot: ti.i32, partner: ti.i32,
         b = f.owner[k]
         f.force_contact[b] += force
         f.torque_contact[b] += cross(point - f.pos[b], force)
-        ti.atomic_max(f.max_overlap[b], overlap)
+        ti.atomic_max(f.max_overlap[b], overlap / reach)
+        f.block_contacts[b] += 1
         next_slot = slot + 1
     return next_slot
 
 
 @ti.kernel
-def substep(f: ti.template(), cur: ti.i32, dt: float):
+def substep(f: ti.template(), serial: ti.template(), cur: ti.i32, dt: float):
     """One DEM sub-step: contact forces from history set ``cur`` (new history into ``1 - cur``), then
-    V += Δt F/M, ω += Δt N/I, r_G += Δt V, θ += Δt ω for movable blocks, then particles rebuilt from the poses."""
+    V += Δt F/M, ω += Δt N/I, r_G += Δt V, θ += Δt ω for movable blocks, then particles rebuilt from the poses.
+
+    ``serial``: run the particle loops on one thread (cheaper than a parallel launch for a few thousand particles).
+    """
     c = f.const[None]
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(f.block_count):
         f.force_contact[b] = ti.Vector([0.0, 0.0])
         f.torque_contact[b] = 0.0
+        f.block_contacts[b] = 0
+    ti.loop_config(serialize=serial)
     for k in range(f.particle_count):
         b = f.owner[k]
         xk = f.x[k]
@@ -135,7 +142,7 @@ def substep(f: ti.template(), cur: ti.i32, dt: float):
                     v_rel -= point_velocity(f, bl, point)
                     ml = f.particle_mass[l]
                     mass = 2.0 * mk * ml / (mk + ml)
-                slot = resolve_contact(f, c, cur, k, slot, l, n, c.d0 - dist, point, v_rel, mass, dt)
+                slot = resolve_contact(f, c, cur, k, slot, l, n, c.d0 - dist, c.d0, point, v_rel, mass, dt)
         for g in range(c.segment_count):
             a, e = f.seg_a[g], f.seg_b[g]
             ab = e - a
@@ -146,7 +153,7 @@ def substep(f: ti.template(), cur: ti.i32, dt: float):
             if 0.0 < dist < 0.5 * c.d0:
                 n = d / dist
                 slot = resolve_contact(f, c, cur, k, slot, f.particle_count + c.support_count + g, n,
-                                       0.5 * c.d0 - dist, foot, point_velocity(f, b, foot), mk, dt)
+                                       0.5 * c.d0 - dist, 0.5 * c.d0, foot, point_velocity(f, b, foot), mk, dt)
         for h in range(HISTORY_SLOTS):
             if h >= slot:
                 f.partner[1 - cur, k, h] = -1
@@ -160,6 +167,7 @@ def substep(f: ti.template(), cur: ti.i32, dt: float):
             f.omega[b] += dt * torque / f.inertia[b]
             f.pos[b] += dt * f.vel[b]
             f.angle[b] += dt * f.omega[b]
+    ti.loop_config(serialize=serial)
     for k in range(f.particle_count):
         place_particle(f, k)
 
@@ -186,3 +194,19 @@ def reset_max_overlap(f: ti.template()):
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(f.block_count):
         f.max_overlap[b] = 0.0
+
+
+@ti.kernel
+def pack_block_state(f: ti.template()):
+    """Copy what the host checks every step into one table (one device→host copy): per block
+    x, z, θ, u, w, ω, max overlap [fraction of the reach], contact count; the history overflow count in row 0 of the last column."""
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for b in range(f.block_count):
+        f.packed[b, 0], f.packed[b, 1] = f.pos[b][0], f.pos[b][1]
+        f.packed[b, 2] = f.angle[b]
+        f.packed[b, 3], f.packed[b, 4] = f.vel[b][0], f.vel[b][1]
+        f.packed[b, 5] = f.omega[b]
+        f.packed[b, 6] = f.max_overlap[b]
+        f.packed[b, 7] = ti.cast(f.block_contacts[b], float)
+        f.packed[b, 8] = 0.0
+    f.packed[0, 8] = ti.cast(f.history_overflow[None], float)

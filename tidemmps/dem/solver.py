@@ -20,7 +20,8 @@ import taichi as ti
 
 from tidemmps.dem import kernels_contact as K
 from tidemmps.dem.contact_law import ContactLaw
-from tidemmps.dem.fields import CANDIDATE_SLOTS, HISTORY_SLOTS, DEMFields
+from tidemmps import runtime
+from tidemmps.dem.fields import CANDIDATE_SLOTS, HISTORY_SLOTS, SERIAL_PARTICLE_LIMIT, DEMFields
 from tidemmps.errors import SimulationError
 from tidemmps.geometry.blocks import BlockShape
 from tidemmps.particles.cell_list import CellList
@@ -36,15 +37,15 @@ class DEMSettings:
     law: ContactLaw = field(default_factory=ContactLaw)
     gravity: float = 9.81                       # [m/s²], towards −z
     max_speed: float = 20.0                     # [m/s]
-    max_overlap: float = 0.5                    # [d0]
+    max_overlap: float = 0.5                    # [fraction of the contact reach]
     bounds: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)  # domain [m]
 
 
 @dataclass(frozen=True)
 class DEMReport:
     max_speed: float        # fastest block particle [m/s]
-    contact_count: int      # active particle contacts after the last sub-step
-    max_overlap: float      # largest overlap during the step [d0]
+    contact_count: int      # active particle contacts in the last sub-step
+    max_overlap: float      # largest overlap during the step, as a fraction of the contact reach [-]
 
 
 class DEMSolver:
@@ -68,12 +69,13 @@ class DEMSolver:
         self.list_radius = d0 * (1.0 + SKIN)
         self.cells = CellList(p + sup, (x0 - margin, z0 - margin), (x1 + margin, z1 + margin), self.list_radius,
                               CANDIDATE_SLOTS)
+        self.serial = bool(runtime.LIGHT_LOOPS_SERIAL and p <= SERIAL_PARTICLE_LIMIT)
         self.cur = 0
         self.neighbor_builds = 0
         self.steps = 0
         self._build_pose = None
+        self._read_state()
         self._rebuild_candidates()
-        self.pose = self._build_pose  # (centroids [B, 2], angles [B]) after the last health check
 
     def _upload(self, shapes, supports, segments) -> None:
         f, s = self.fields, self.settings
@@ -124,11 +126,12 @@ class DEMSolver:
                 f"DEM candidate list overflow: a block particle has {overflow} partners within "
                 f"{self.list_radius:.4g} m (capacity {CANDIDATE_SLOTS}); blocks are interpenetrating — "
                 "raise dem.substeps or dem.alpha_kn")
-        self._build_pose = (f.pos.to_numpy(), f.angle.to_numpy())
+        self._build_pose = self.pose
         self.neighbor_builds += 1
 
-    def _ensure_candidates(self, pose, dt: float) -> None:
-        position, angle, velocity, omega = pose
+    def _ensure_candidates(self, dt: float) -> None:
+        position, angle = self.pose
+        velocity, omega = self._velocity
         built_position, built_angle = self._build_pose
         moved = np.linalg.norm(position - built_position, axis=1) + self._radius * np.abs(angle - built_angle)
         speed = np.linalg.norm(velocity, axis=1) + self._radius * np.abs(omega)
@@ -144,25 +147,31 @@ class DEMSolver:
 
     def advance(self, dt: float) -> DEMReport:
         f = self.fields
-        self._ensure_candidates(self._pose(), dt)
+        self._ensure_candidates(dt)
         K.reset_max_overlap(f)
         h = dt / self.settings.substeps
         for _ in range(self.settings.substeps):
-            K.substep(f, self.cur, h)
+            K.substep(f, self.serial, self.cur, h)
             self.cur = 1 - self.cur
         self.steps += 1
         return self.check_health()
 
-    def _pose(self):
-        f = self.fields
-        return f.pos.to_numpy(), f.angle.to_numpy(), f.vel.to_numpy(), f.omega.to_numpy()
+    def _read_state(self) -> np.ndarray:
+        """One device→host copy of the blocks' pose, velocity and overlap; keeps ``pose`` (centroids [B, 2] [m],
+        angles [B] [rad]) for the probes and the candidate-list check."""
+        K.pack_block_state(self.fields)
+        table = self.fields.packed.to_numpy().astype(np.float64)
+        self.pose = (table[:, 0:2], table[:, 2])
+        self._velocity = (table[:, 3:5], table[:, 5])
+        return table
 
     def check_health(self) -> DEMReport:
         """Max block-particle speed etc.; raises SimulationError naming the block on NaN, speed or overlap."""
         f, s = self.fields, self.settings
-        position, angle, velocity, omega = self._pose()
-        self.pose = (position, angle)
-        overlap = f.max_overlap.to_numpy() / s.particle_spacing
+        table = self._read_state()
+        position, angle, velocity, omega = table[:, 0:2], table[:, 2], table[:, 3:5], table[:, 5]
+        overlap = table[:, 6]
+        overflow = int(table[0, 8])
         speed = np.linalg.norm(velocity, axis=1) + self._radius * np.abs(omega)
         finite = np.isfinite(position).all(axis=1) & np.isfinite(angle) & np.isfinite(speed)
         where = f"after DEM step {self.steps}"
@@ -179,15 +188,15 @@ class DEMSolver:
         deepest = int(np.argmax(overlap))
         if overlap[deepest] > s.max_overlap:
             raise SimulationError(
-                f"block '{self.names[deepest]}' overlaps a partner by {overlap[deepest]:.3g} d0 (> dem.max_overlap"
-                f" = {s.max_overlap:g}) {where}, at x={position[deepest, 0]:.4g} m, z={position[deepest, 1]:.4g} m;"
-                " the springs are too soft for the load: raise dem.alpha_kn")
-        if f.history_overflow[None]:
+                f"block '{self.names[deepest]}' overlaps a partner by {overlap[deepest]:.3g} of the contact reach "
+                f"(> dem.max_overlap = {s.max_overlap:g}) {where}, at x={position[deepest, 0]:.4g} m, "
+                f"z={position[deepest, 1]:.4g} m; the springs are too soft for the impact: raise dem.alpha_kn "
+                "(and dem.substeps if the check asks)")
+        if overflow:
             raise SimulationError(
-                f"a block particle has {f.history_overflow[None]} simultaneous contacts (capacity {HISTORY_SLOTS})"
-                f" {where}; blocks are interpenetrating: raise dem.alpha_kn or dem.substeps")
-        return DEMReport(float(speed.max()), int(f.contact_count.to_numpy()[: f.particle_count].sum()),
-                         float(overlap.max()))
+                f"a block particle has {overflow} simultaneous contacts (capacity {HISTORY_SLOTS}) {where}; "
+                "blocks are interpenetrating: raise dem.alpha_kn or dem.substeps")
+        return DEMReport(float(speed.max()), int(table[:, 7].sum()), float(overlap.max()))
 
     # --- output -------------------------------------------------------------------------------------------
     def frame(self) -> dict[str, np.ndarray]:

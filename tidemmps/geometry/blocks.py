@@ -125,7 +125,10 @@ def polygon_shape(name: str, points, angle: float, spacing: float, *, density: f
 
 
 def row_shapes(row, spacing: float) -> list[BlockShape]:
-    """The blocks of a ``[[block_row]]``: rectangles resting on the left of the line start → end, layer by layer."""
+    """The blocks of a ``[[block_row]]``: rectangles resting on the left of the line start → end, layer by layer.
+
+    A staggered (odd) layer is shifted by half a block and holds one block fewer than the layer below it.
+    """
     start, end = np.asarray(row.start, float), np.asarray(row.end, float)
     length = float(np.linalg.norm(end - start))
     tangent = (end - start) / length
@@ -133,10 +136,15 @@ def row_shapes(row, spacing: float) -> list[BlockShape]:
     angle = float(np.arctan2(tangent[1], tangent[0]))
     pitch = row.width + row.gap
     shapes_: list[BlockShape] = []
+    below = None
     for layer in range(row.layers):
-        shift = row.offset + (0.5 * pitch if row.stagger and layer % 2 else 0.0)
+        staggered = row.stagger and layer % 2 == 1
+        shift = row.offset + (0.5 * pitch if staggered else 0.0)
         fit = int(np.floor((length - shift + row.gap) / pitch + 1e-9))
         count = min(row.count, fit) if row.count else fit
+        if staggered and below is not None:
+            count = min(count, below - 1)  # brickwork: a shifted layer never overhangs the layer below
+        below = count if not staggered else below
         for index in range(count):
             along = shift + index * pitch + 0.5 * row.width
             across = row.clearance + (layer + 0.5) * row.height

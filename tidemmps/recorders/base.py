@@ -203,7 +203,7 @@ class StepStats:
     particle_count: int
     block_max_speed: float = 0.0  # [m/s] fastest block particle
     contact_count: int = 0        # active block contacts
-    max_overlap: float = 0.0      # [d0] deepest contact overlap in the step
+    max_overlap: float = 0.0      # deepest contact overlap in the step, fraction of the contact reach [-]
 
 
 @dataclass(frozen=True, eq=False)

@@ -60,7 +60,7 @@ SOLVER_SERIES: dict[str, str] = {
     "particle_count": "1",
 }
 FLUID_SERIES = ("ppe_iterations", "ppe_residual", "max_speed", "particle_count")
-BLOCK_SERIES: dict[str, str] = {"block_max_speed": "m/s", "contact_count": "1", "max_overlap": "d0"}
+BLOCK_SERIES: dict[str, str] = {"block_max_speed": "m/s", "contact_count": "1", "max_overlap": "1"}
 
 # Per-block time series: quantity -> units.
 BLOCK_QUANTITIES: dict[str, str] = {

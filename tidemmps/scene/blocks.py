@@ -38,7 +38,8 @@ class DEMConfig(SceneModel):
         "geometric", description="'geometric': e_n = k_n x overlap; 'incremental': e_n accumulates k_n dzeta_n (eq. 7).")
     max_speed: float = Field(20.0, gt=0, description="A block faster than this [m/s] stops the run as unstable.")
     max_overlap: float = Field(
-        0.5, gt=0, lt=1, description="A contact overlap above this fraction of d0 stops the run as unstable [-].")
+        0.5, gt=0, lt=1, description="An overlap above this fraction of the contact reach (d0 between particles, "
+        "d0/2 to a wall) stops the run as unstable [-].")
 
 
 class _BlockBody(SceneModel):
@@ -75,7 +76,8 @@ class BlockRow(_BlockBody):
     """``[[block_row]]``: equal rectangular blocks side by side on the line start -> end, resting on its left side.
 
     Block ``i`` of layer ``j`` is named ``<name>_<j>_<i>``; layers stack away from the line (left of travel, i.e.
-    upwards for a line drawn left to right). ``stagger`` shifts odd layers by half a block, like brickwork.
+    upwards for a line drawn left to right). ``stagger`` shifts odd layers by half a block, like brickwork; such a
+    layer holds one block fewer than the layer below, so that it never overhangs.
     """
 
     name: str = Field(pattern=BLOCK_NAME_PATTERN, description="Name prefix of the blocks of the row.")
@@ -88,7 +90,7 @@ class BlockRow(_BlockBody):
     offset: float = Field(0.0, ge=0, description="Distance from start to the first block along the line [m].")
     clearance: float = Field(0.0, ge=0, description="Distance between the line and the first layer [m].")
     layers: int = Field(1, ge=1, le=100, description="Layers stacked normal to the line [-].")
-    stagger: bool = Field(False, description="Shift every second layer by half a block along the line.")
+    stagger: bool = Field(False, description="Shift every second layer by half a block (one block fewer) along the line.")
 
     @model_validator(mode="after")
     def _distinct_ends(self) -> BlockRow:

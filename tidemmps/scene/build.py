@@ -68,7 +68,7 @@ def check_dem_stability(scene, shapes) -> dict:
     """Refuse (SceneError on ``dem.substeps``) a DEM sub-step above the critical step of any contact kind."""
     law = contact_law(scene)
     dt_dem = scene.time.dt / scene.dem.substeps
-    limits = stability_limits(law, [s.particle_mass for s in shapes])
+    limits = stability_limits(law, [s.particle_mass for s in shapes], block_pairs=len(shapes) > 1)
     worst = min(limits, key=lambda limit: limit.critical_dt)
     if dt_dem > worst.critical_dt:
         needed = math.ceil(scene.time.dt / worst.critical_dt)
