@@ -1,4 +1,4 @@
-"""``tidemmps bench``: speed of the MPS step and of the PPE solvers, written as CSV and PNG charts.
+"""``tidemmps bench``: speed of the MPS step, of the PPE solvers and of the DEM blocks, as CSV and PNG charts.
 
 1. The shipped dam break at several resolutions L/l0: particle count (fluid + wall + dummy), steps, wall time,
    particle-steps per second and mean PPE iterations, over ``steps`` steps after a warm-up (compilation and the
@@ -6,6 +6,8 @@
 2. The same assembled PPE (the finest resolution, after the warm-up) solved to the same relative tolerance from
    p = 0 by the in-kernel CG, by ``scipy.sparse.linalg.cg`` with the same Jacobi preconditioner
    (``OPENBLAS_NUM_THREADS=1``), and by a direct sparse LU (``scipy.sparse.linalg.spsolve``); best of 3.
+3. DEM: one outer step of beds of 10, 100, 1000 blocks (``bench_dem.py``), with its ratio to the MPS step of the
+   finest dam break measured in the same run.
 """
 
 from __future__ import annotations
@@ -134,11 +136,67 @@ def _chart(path: Path, rows: list[dict], solvers: list[dict], exponent: float) -
     return path
 
 
-def run_bench(out_dir: Path, resolutions: list[int], steps: int, threads: int = 0) -> list[Path]:
+def run_bench(out_dir: Path, resolutions: list[int], steps: int, threads: int = 0, suite: str = "all",
+              block_counts: tuple[int, ...] = (10, 100, 1000)) -> list[Path]:
+    """Run the chosen ``suite`` ("all", "mps" or "dem") and write its CSV files and charts into ``out_dir``.
+
+    The DEM suite also times the finest dam break (fewer steps when the MPS suite is not run) as its baseline.
+    """
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     runtime.init("cpu", "f64", threads)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    mps_rows: list[dict] = []
+    if suite in ("all", "mps"):
+        mps_rows, paths = _run_mps(out_dir, resolutions, steps)
+        written += paths
+    if suite in ("all", "dem"):
+        finest = max(resolutions)
+        baseline = next((r for r in mps_rows if r["resolution"] == finest), None)
+        if baseline is None:
+            baseline, _ = bench_resolution(finest, max(10, steps // 3))
+        written += _run_dem(out_dir, block_counts, steps, baseline)
+    return written
+
+
+def _run_dem(out_dir: Path, block_counts, steps: int, baseline: dict) -> list[Path]:
+    from tidemmps.bench_dem import bench_blocks
+
+    rows = []
+    for count in block_counts:
+        row = bench_blocks(count, steps)
+        row["mps_baseline_resolution"] = baseline["resolution"]
+        row["mps_baseline_ms_per_step"] = baseline["ms_per_step"]
+        row["ratio_to_mps_step"] = row["ms_per_outer_step"] / baseline["ms_per_step"]
+        rows.append(row)
+        print(f"DEM {row['blocks']} blocks ({row['block_particles']} particles, {row['contacts']} contacts): "
+              f"{row['ms_per_outer_step']:.2f} ms per outer step of {row['substeps']} sub-steps = "
+              f"{row['ratio_to_mps_step']:.3f} x the MPS step at L/{baseline['resolution']} "
+              f"({baseline['ms_per_step']:.1f} ms)", flush=True)
+    return [_write_csv(out_dir / "bench_dem.csv", rows), _dem_chart(out_dir / "bench_dem.png", rows, baseline)]
+
+
+def _dem_chart(path: Path, rows: list[dict], baseline: dict) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    ax.loglog([r["blocks"] for r in rows], [r["ms_per_outer_step"] for r in rows], "o-", label="DEM outer step")
+    ax.axhline(baseline["ms_per_step"], color="grey", ls="--",
+               label=f"MPS step, dam break L/{baseline['resolution']}")
+    ax.set(xlabel="blocks (32 particles each)", ylabel="ms per outer step",
+           title=f"DEM cost, {rows[0]['substeps']} sub-steps per outer step")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _run_mps(out_dir: Path, resolutions: list[int], steps: int) -> tuple[list[dict], list[Path]]:
     rows, sim = [], None
     for resolution in sorted(resolutions):
         row, sim = bench_resolution(resolution, steps)
@@ -154,5 +212,5 @@ def run_bench(out_dir: Path, resolutions: list[int], steps: int, threads: int = 
     print(f"time per step grows as N^{exponent:.2f}")
     for r in rows:
         r["scaling_exponent"] = exponent
-    return [_write_csv(out_dir / "bench_mps.csv", rows), _write_csv(out_dir / "bench_ppe.csv", solvers),
-            _chart(out_dir / "bench.png", rows, solvers, exponent)]
+    return rows, [_write_csv(out_dir / "bench_mps.csv", rows), _write_csv(out_dir / "bench_ppe.csv", solvers),
+                  _chart(out_dir / "bench.png", rows, solvers, exponent)]
