@@ -40,6 +40,10 @@ INCLINE_ACCELERATION_REL = 0.03  # issue 3: sliding block within 3 % of g (sin �
 INCLINE_STICK_DRIFT_D0 = 0.01  # [d0] centroid travel between t = 1 s and t = 5 s when tan θ < μ
 SUBSTEP_CHANGE_REL = 0.01  # issue 3: the incline acceleration with 20 sub-steps vs 10
 RESTITUTION_REL = 0.10  # issue 3: measured restitution vs the contact law's continuous-time prediction
+# Dropped on mound-top support discs the contacts are oblique (60°), so the stiff shear springs (α_ks = 20 α_kn)
+# carry part of the impact and the paper's over-damping is weaker than on a flat floor (e ≈ 0.07 measured vs 0.003):
+# "no rebound" here means less than a tenth of the impact speed.
+SUPPORT_REBOUND_FRACTION = 0.10
 STACK_CREEP_D0 = 0.01  # issue 3: [d0] creep of a resting stack over 10 s (after 1 s of settling)
 # Free motion and pairwise contacts conserve momentum exactly in the symplectic update (forces are equal and
 # opposite at one point); what remains is round-off of a few thousand sums in f64.

@@ -205,10 +205,13 @@ def test_off_centre_collision_conserves_linear_and_angular_momentum():
          "velocity": [0.5, 0.0]},
         {"kind": "rectangle", "name": "b", "center": [0.1, -0.015], "width": 0.08, "height": 0.04,
          "velocity": [-0.5, 0.0], "angle_deg": 10.0}])
-    _, recorder = run_in_memory(scene)
+    simulation, recorder = run_in_memory(scene)
     linear, angular = momenta(recorder)
     _, spin = recorder.block_series("a", "angular_velocity")
     assert np.abs(spin).max() > 0.5  # the impact really was off-centre
+    assert max(s.contact_count for s in recorder.steps) > 0
+    assert recorder.steps[-1].contact_count == 0  # they separated again ...
+    assert (simulation.blocks.fields.partner.to_numpy() == -1).all()  # ... and the contact history was released
     scale = 2 * 7.36 * 0.5 * 0.1  # |M v r| of one block [kg m²/s per m]
     assert np.abs(linear - linear[0]).max() <= tol.MOMENTUM_CONSERVATION_REL * 2 * 7.36 * 0.5
     assert np.abs(angular - angular[0]).max() <= tol.MOMENTUM_CONSERVATION_REL * scale
@@ -233,3 +236,42 @@ def test_rectangle_mass_properties_equal_the_analytic_values():
     base = first.particle_positions() @ np.array([-math.sin(slope), math.cos(slope)])
     toe = np.array([0.1, 0.0]) @ np.array([-math.sin(slope), math.cos(slope)])
     assert base.min() - toe == pytest.approx(0.5 * 0.005, abs=1e-12)
+
+
+def test_block_dropped_on_support_discs_rests_in_their_gaps():
+    # Mound-top support discs every d0 along z = 0; the block's particle columns fall half-way between them.
+    scene = build_scene(
+        domain={"x_min": 0.0, "x_max": 0.4, "z_min": -0.05, "z_max": 0.2},
+        time={"stop": 0.5, "dt": 1e-3}, output={"interval": 0.002}, dem={"particle_spacing": D0},
+        support=[{"points": [[0.0, 0.0], [0.4, 0.0]]}],
+        block=[{"kind": "rectangle", "name": "armour", "center": [0.2, 0.04], "width": 0.08, "height": 0.04}])
+    simulation, recorder = run_in_memory(scene)
+    assert simulation.blocks.fields.support_count == 41
+    _, velocity = recorder.block_series("armour", "velocity")
+    _, position = recorder.block_series("armour", "position")
+    assert velocity[:, 1].max() < tol.SUPPORT_REBOUND_FRACTION * -velocity[:, 1].min()
+    assert np.linalg.norm(velocity[-1]) < 1e-3  # at rest
+    bottom = position[-1, 1] - 0.5 * 0.04 + 0.5 * D0  # centre height of the lowest particle row
+    nested = math.sqrt(1.0 - 0.25) * D0  # resting on two discs: √3/2 d0 above their centres
+    assert 0.8 * D0 < bottom < nested  # in the gaps, a little lower by the contact overlap, not through them
+    assert abs(position[-1, 0] - 0.2) < 1e-6  # symmetric: no sideways drift
+
+
+def test_polygon_block_is_filled_on_the_lattice_and_keeps_its_mass_centre():
+    from tidemmps.geometry.blocks import block_shapes
+
+    triangle = [[0.1, 0.1], [0.2, 0.1], [0.1, 0.205]]  # no lattice site on the slanted edge
+    scene = build_scene(dem={"particle_spacing": D0},
+                        block=[{"kind": "polygon", "name": "wedge", "points": triangle, "density": 2000.0},
+                               {"kind": "polygon", "name": "square", "points": [[0.3, 0.3], [0.38, 0.3],
+                                                                                [0.38, 0.34], [0.3, 0.34]]}])
+    wedge, square = block_shapes(scene)
+    sites = wedge.particle_positions()
+    i, k = np.meshgrid(np.arange(10), np.arange(11), indexing="ij")
+    inside = (i + 0.5) / 10 + (k + 0.5) / 10.5 < 1.0  # lattice sites (i + ½) d0 inside the right triangle
+    assert wedge.particle_count == inside.sum() == 55
+    assert ((sites[:, 0] - 0.1) / 0.1 + (sites[:, 1] - 0.1) / 0.105 < 1.0).all()
+    assert wedge.mass == pytest.approx(2000.0 * D0**2 * 55)
+    np.testing.assert_allclose(wedge.center, sites.mean(axis=0))
+    assert square.mass == pytest.approx(2300 * 0.08 * 0.04)
+    assert square.inertia == pytest.approx(square.mass * (0.08**2 + 0.04**2) / 12)
