@@ -15,10 +15,10 @@ import numpy as np
 
 from tidemmps import __version__, runtime
 from tidemmps.errors import SimulationError
+from tidemmps.geometry.blocks import scene_support_points, wall_segments
 from tidemmps.recorders import RecorderSet, open_recorders
 from tidemmps.recorders.base import BlockSpec, ProbeSpec, RunInfo
 from tidemmps.scene import resolved_toml, write_resolved
-from tidemmps.geometry.blocks import scene_support_points, wall_segments
 from tidemmps.scene.build import build_particle_set, build_simulation, pressure_color_max
 
 RECORDINGS = Path("recordings")

@@ -1,8 +1,9 @@
 """Clock, step and run loop: the solvers advance, probes measure, recorders write on their schedules.
 
 ``Simulation.step()`` chooses Δt (maximum step, Courant and viscous limits), advances the fluid (MPS) and then
-the blocks (DEM, sub-stepped inside), and returns the step's statistics; ``run()`` repeats it until the stop time, handing a ``Snapshot`` to the
-recorders at t = 0 and at every output interval, and stops cleanly on a ``SimulationError``.
+the blocks (DEM, sub-stepped inside), and returns the step's statistics; ``run()`` repeats it until the stop
+time, handing a ``Snapshot`` to the recorders at t = 0 and at every output interval, and stops cleanly on a
+``SimulationError``.
 """
 
 from __future__ import annotations
@@ -71,20 +72,23 @@ class Simulation:
 
     def step(self) -> StepStats:
         dt = self.clock.dt(self.max_speed)
-        iterations, residual, fluid_speed = 0, 0.0, 0.0
-        if self.fluid is not None:
-            report = self.fluid.step(dt)
-            iterations, residual, fluid_speed = report.ppe.iterations, report.ppe.residual, report.max_speed
+        fluid = self.fluid.step(dt) if self.fluid is not None else None
         blocks = self.blocks.advance(dt) if self.blocks is not None else None
         self.time += dt
         if blocks is not None:
             for probe in self.probes:
                 probe.observe_step(self.time, *self.blocks.pose)
+        return self._step_statistics(dt, fluid, blocks)
+
+    def _step_statistics(self, dt: float, fluid, blocks) -> StepStats:
+        iterations = fluid.ppe.iterations if fluid else 0
+        fluid_speed = fluid.max_speed if fluid else 0.0
         block_speed = blocks.max_speed if blocks else 0.0
         self.max_speed = max(fluid_speed, block_speed)
         self.statistics.ppe_iterations.append(iterations)
-        return StepStats(self.step_count, self.time, dt, iterations, residual, fluid_speed, self.particle_count,
-                         block_speed, blocks.contact_count if blocks else 0, blocks.max_overlap if blocks else 0.0)
+        return StepStats(self.step_count, self.time, dt, iterations, fluid.ppe.residual if fluid else 0.0,
+                         fluid_speed, self.particle_count, block_speed, blocks.contact_count if blocks else 0,
+                         blocks.max_overlap if blocks else 0.0)
 
     @property
     def particle_count(self) -> int:

@@ -213,6 +213,8 @@ class Scene(SceneModel):
                 raise SceneValueError(f"probe[{index}].name", f"duplicate probe name '{probe.name}'")
             seen.add(probe.name)
             self._check_probe_position(index, probe)
+            if probe.kind.startswith("block_") and not blocks:
+                raise SceneValueError(f"probe[{index}].kind", f"'{probe.kind}' needs blocks; the scene has none")
             for name in getattr(probe, "blocks", None) or ([probe.block] if hasattr(probe, "block") else []):
                 if name not in blocks:
                     key = "blocks" if hasattr(probe, "blocks") else "block"
