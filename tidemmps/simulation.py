@@ -57,10 +57,13 @@ class Simulation:
     """One scene's physics and probes, advanced by ``step()``.
 
     ``fluid`` (an MPS solver) and ``blocks`` (a DEM solver) are each optional: a scene builds only what it has.
+    ``coupling`` (both present) hands the water's band pressure to the blocks after each fluid step; its overlap
+    drag on the water is one of the fluid's body forces.
     """
 
-    def __init__(self, fluid, blocks, probes: list[Probe], clock: Clock):
+    def __init__(self, fluid, blocks, probes: list[Probe], clock: Clock, coupling=None):
         self.fluid, self.blocks, self.probes, self.clock = fluid, blocks, probes, clock
+        self.coupling = coupling
         self.time = 0.0
         self.max_speed = max(fluid.check_health() if fluid else 0.0,
                              blocks.check_health().max_speed if blocks else 0.0)
@@ -73,6 +76,8 @@ class Simulation:
     def step(self) -> StepStats:
         dt = self.clock.dt(self.max_speed)
         fluid = self.fluid.step(dt) if self.fluid is not None else None
+        if self.coupling is not None:
+            self.coupling.transfer()  # band pressure at t + dt on the blocks at t, held over the sub-steps
         blocks = self.blocks.advance(dt) if self.blocks is not None else None
         self.time += dt
         if blocks is not None:

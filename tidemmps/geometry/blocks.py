@@ -206,8 +206,37 @@ def wall_segments(scene) -> np.ndarray:
     return np.array(segments, dtype=float).reshape(-1, 2, 2)
 
 
+def upward_chains(outline, min_normal_z: float = 0.1) -> list[np.ndarray]:
+    """The runs of consecutive edges of a closed outline whose outward normal points up (n_z > ``min_normal_z``):
+    a mound's crest and slopes, without its base or vertical sides. Each run as a polyline [k, 2]."""
+    a = np.asarray(outline, float)
+    b = np.roll(a, -1, axis=0)
+    twice_area = np.sum(a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1])
+    edge = b - a
+    normal_z = -edge[:, 0] * (1.0 if twice_area > 0 else -1.0) / np.linalg.norm(edge, axis=1)
+    up = normal_z > min_normal_z
+    if up.all():
+        return [np.vstack([a, a[:1]])]
+    start = int(np.flatnonzero(~up)[0])  # walk the outline from an edge that is not up
+    chains, current = [], []
+    for step in range(1, len(a) + 1):
+        k = (start + step) % len(a)
+        if up[k]:
+            current = current or [a[k]]
+            current.append(b[k])
+        elif current:
+            chains.append(np.array(current))
+            current = []
+    if current:
+        chains.append(np.array(current))
+    return chains
+
+
 def scene_support_points(scene) -> np.ndarray:
-    """Centres [k, 2] [m] of every ``[[support]]`` disc."""
+    """Centres [k, 2] [m] of every ``[[support]]`` disc and of the support discs on mounds with ``supports``."""
     d0 = block_spacing(scene)
     rows = [support_points(s.points, s.spacing or d0) for s in scene.support]
+    for mound in getattr(scene, "mound", []):
+        if mound.supports:
+            rows += [support_points(chain, d0) for chain in upward_chains(mound.points)]
     return np.concatenate(rows) if rows else np.zeros((0, 2))

@@ -61,7 +61,8 @@ def region_mask(points: np.ndarray, region) -> np.ndarray:
 
 
 def build_particles(scene, wall_layers: int, total_layers: int) -> ParticleSet:
-    """Sample the scene's fluid regions and walls on the lattice of spacing ``scene.mps.particle_spacing``."""
+    """Sample the scene's fluid regions (and filled mounds) and walls on the lattice of spacing
+    ``scene.mps.particle_spacing``. Blocks do not displace water: they are porous and invisible to the MPS sums."""
     l0 = scene.mps.particle_spacing
     d = scene.domain
     pad = (total_layers + 1) * l0
@@ -89,9 +90,9 @@ def build_particles(scene, wall_layers: int, total_layers: int) -> ParticleSet:
 
     is_fluid = np.zeros(len(points), dtype=bool)
     velocity = np.zeros_like(points)
-    for region in scene.fluid:
+    for region in list(scene.fluid) + [m for m in getattr(scene, "mound", []) if m.fill]:
         mask = wet & region_mask(points, region) & ~is_fluid
-        velocity[mask] = region.velocity
+        velocity[mask] = getattr(region, "velocity", (0.0, 0.0))
         is_fluid |= mask
 
     kind = np.full(len(points), -1, dtype=np.int8)

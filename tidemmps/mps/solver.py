@@ -1,6 +1,7 @@
 """The semi-implicit MPS step (Koshizuka & Oka 1996), physics.md §1.3:
 
-    predict (viscosity + gravity) → collide → number density n*, surface flags → PPE → correct (pressure gradient)
+    predict (viscosity + gravity) → body forces (mound, block drag) → collide → number density n*, surface flags
+    → PPE → correct (pressure gradient)
 
 Neighbours come from a Verlet list of radius re_l + skin, rebuilt whenever a particle has moved more than half
 the skin since the last build (checked before each use), so every pair inside re_l is always listed.
@@ -61,11 +62,16 @@ class StepReport:
 
 
 class MPSSolver:
-    """MPS fluid with static walls. ``step(dt)`` advances one semi-implicit step."""
+    """MPS fluid with static walls. ``step(dt)`` advances one semi-implicit step.
 
-    def __init__(self, particles: ParticleSet, settings: MPSSettings):
+    ``body_forces``: objects with ``apply(state, neighbors, dt)``, applied in order right after the predictor
+    (mound drag, the drag of blocks on overlapping water); each changes u* and moves r* with it.
+    """
+
+    def __init__(self, particles: ParticleSet, settings: MPSSettings, body_forces=()):
         s = settings
         self.settings = s
+        self.body_forces = list(body_forces)
         l0 = s.particle_spacing
         self.const_n = lattice_constants(s.radius_density, l0)
         self.const_l = lattice_constants(s.radius_laplacian, l0)
@@ -173,6 +179,8 @@ class MPSSolver:
         s, st, nb, f = self.settings, self.state, self.neighbors, self.fields
         self._ensure_neighbors()
         E.predict(st, nb, f, dt)
+        for force in self.body_forces:
+            force.apply(st, nb, dt)
         if s.collision_distance > 0.0:
             E.collide(st, nb, f, dt)
         self._ensure_neighbors()

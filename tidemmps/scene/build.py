@@ -20,7 +20,7 @@ from tidemmps.simulation import Clock, Simulation
 
 
 def has_fluid(scene) -> bool:
-    return bool(scene.fluid)
+    return bool(scene.fluid) or any(m.fill for m in scene.mound)
 
 
 def has_blocks(scene) -> bool:
@@ -28,13 +28,16 @@ def has_blocks(scene) -> bool:
 
 
 def check_physics(scene) -> None:
-    """The scene has something to simulate, and no combination this version cannot couple yet."""
+    """The scene has something to simulate, and what it combines can be coupled."""
     if not has_fluid(scene) and not has_blocks(scene):
         raise SceneError(scene.source_path, "fluid", "the scene has neither [[fluid]] regions nor blocks")
     if has_fluid(scene) and has_blocks(scene):
-        raise SceneError(scene.source_path, "block",
-                         "blocks in water need the fluid-block coupling, which this version does not have yet; "
-                         "remove the [[fluid]] regions or the blocks")
+        from tidemmps.coupling.fluid_blocks import is_convex
+
+        for shape in block_shapes(scene):
+            if not is_convex(shape.outline):
+                raise SceneError(scene.source_path, "block", f"block '{shape.name}' is not convex; the band "
+                                 "pressure force needs convex outlines (split it into convex blocks)")
 
 
 def build_particle_set(scene) -> ParticleSet:
@@ -105,22 +108,53 @@ def mps_settings(scene):
         bounds=(d.x_min, d.x_max, d.z_min, d.z_max), grid_margin=(total + 1) * m.particle_spacing)
 
 
+def mound_drag(scene, particle_count: int):
+    from tidemmps.mps.porous import MoundDrag, mound_drag_coefficient
+
+    l0 = scene.mps.particle_spacing
+    return MoundDrag([np.asarray(m.points, float) for m in scene.mound],
+                     [mound_drag_coefficient(m.drag_coefficient, m.porosity, l0) for m in scene.mound],
+                     l0, particle_count)
+
+
+def coupling_settings(scene, shapes):
+    from tidemmps.coupling.fluid_blocks import CouplingSettings
+
+    c, l0 = scene.coupling, scene.mps.particle_spacing
+    names = [s.name for s in shapes]
+    return CouplingSettings(
+        mode=c.mode, band_width=c.band_width * l0, alpha_b=c.effective_alpha_b, drag_coefficient=c.drag_coefficient,
+        block_porosity=c.block_porosity, drag_reaction=c.effective_drag_reaction, density=scene.physics.density,
+        gravity=scene.physics.gravity, fluid_spacing=l0, block_spacing=block_spacing(scene),
+        highlight_block=names.index(c.highlight_block) if c.highlight_block else -1)
+
+
 def build_simulation(scene, particles: ParticleSet | None = None) -> Simulation:
-    """Allocate the fields and compile-ready solvers for ``scene`` (the Taichi runtime must be initialised)."""
+    """Allocate the fields and compile-ready solvers for ``scene`` (the Taichi runtime must be initialised).
+
+    Water builds an MPS solver (with the mound drag when there are mounds), blocks a DEM solver, both together
+    the fluid–block coupling, whose overlap drag joins the MPS body forces.
+    """
     check_physics(scene)
-    fluid = blocks = None
+    fluid = blocks = coupling = None
     shapes = block_shapes(scene)
     if has_fluid(scene):
         from tidemmps.mps.solver import MPSSolver
 
         particles = build_particle_set(scene) if particles is None else particles
-        fluid = MPSSolver(particles, mps_settings(scene))
+        forces = [mound_drag(scene, particles.count)] if scene.mound else []
+        fluid = MPSSolver(particles, mps_settings(scene), forces)
     if shapes:
         from tidemmps.dem.solver import DEMSolver
 
         check_dem_stability(scene, shapes)
         blocks = DEMSolver(shapes, scene_support_points(scene), wall_segments(scene), dem_settings(scene))
-    return Simulation(fluid, blocks, build_probes(scene, shapes), clock_of(scene))
+    if fluid is not None and blocks is not None:
+        from tidemmps.coupling.fluid_blocks import FluidBlockCoupling
+
+        coupling = FluidBlockCoupling(fluid, blocks, coupling_settings(scene, shapes))
+        fluid.body_forces.append(coupling)
+    return Simulation(fluid, blocks, build_probes(scene, shapes), clock_of(scene), coupling)
 
 
 def fluid_height(particles: ParticleSet, spacing: float) -> float:

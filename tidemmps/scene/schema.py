@@ -17,6 +17,7 @@ from pydantic_core import PydanticUndefined
 
 from tidemmps.scene.base import Point, SceneModel, SceneValueError, inline_toml, require_above_min
 from tidemmps.scene.blocks import Block, BlockPolygon, BlockRectangle, BlockRow, DEMConfig, Support
+from tidemmps.scene.coupling import CouplingConfig, Mound
 from tidemmps.scene.probes import (
     PROBE_NAME_PATTERN, BlockMotionProbe, BlockPoseProbe, ColumnHeightProbe, FrontProbe, PressureProbe, Probe,
     VelocityProbe, WaterLevelProbe,
@@ -28,7 +29,7 @@ __all__ = [
     "OutputConfig", "FluidBox", "FluidPolygon", "FluidRegion", "WallBox", "WallPolygon", "WallPolyline",
     "WallRegion", "PressureProbe", "VelocityProbe", "WaterLevelProbe", "FrontProbe", "ColumnHeightProbe", "Probe",
     "PROBE_NAME_PATTERN", "DEMConfig", "Block", "BlockRectangle", "BlockPolygon", "BlockRow", "Support",
-    "BlockPoseProbe", "BlockMotionProbe", "Point", "SceneModel", "SceneValueError", "schema_reference_markdown",
+    "BlockPoseProbe", "BlockMotionProbe", "CouplingConfig", "Mound", "Point", "SceneModel", "SceneValueError", "schema_reference_markdown",
 ]
 
 SCHEMA_VERSION = 1
@@ -155,7 +156,7 @@ LIST_VARIANTS: dict[str, dict[str, type[SceneModel]]] = {
     "block": _variants(Block),
 }
 # Arrays of tables with one form (no ``kind`` choice).
-PLAIN_LISTS: dict[str, type[SceneModel]] = {"block_row": BlockRow, "support": Support}
+PLAIN_LISTS: dict[str, type[SceneModel]] = {"block_row": BlockRow, "support": Support, "mound": Mound}
 
 
 class Scene(SceneModel):
@@ -170,12 +171,14 @@ class Scene(SceneModel):
     mps: MPSConfig = Field(default_factory=MPSConfig, description="Resolution and MPS scheme.")
     output: OutputConfig = Field(default_factory=OutputConfig, description="Output files and frequency.")
     dem: DEMConfig = Field(default_factory=DEMConfig, description="Block contact model and sub-stepping.")
+    coupling: CouplingConfig = Field(default_factory=CouplingConfig, description="Water-block coupling.")
     fluid: list[FluidRegion] = Field(default_factory=list, description="Regions filled with fluid.")
     wall: list[WallRegion] = Field(default_factory=list, description="Solid walls.")
     probe: list[Probe] = Field(default_factory=list, description="Measurements recorded at every output frame.")
     block: list[Block] = Field(default_factory=list, description="Rigid blocks, one per entry.")
     block_row: list[BlockRow] = Field(default_factory=list, description="Rows and layers of equal blocks along a line.")
     support: list[Support] = Field(default_factory=list, description="Fixed rows of support discs for blocks.")
+    mound: list[Mound] = Field(default_factory=list, description="Permeable rubble mounds (porous drag on water).")
     _source_path: str = PrivateAttr("<dict>")
 
     @property
@@ -203,10 +206,13 @@ class Scene(SceneModel):
                 "mps.particle_spacing",
                 f"must allow 2 spacings across the domain {domain.describe()} (got {spacing:g})",
             )
-        for index, region in enumerate(self.fluid):
-            if not all(domain.contains(x, z) for x, z in region.corners()):
-                raise SceneValueError(f"fluid[{index}]", f"region lies outside the domain {domain.describe()}")
+        for key, regions in (("fluid", self.fluid), ("mound", self.mound)):
+            for index, region in enumerate(regions):
+                if not all(domain.contains(x, z) for x, z in region.corners()):
+                    raise SceneValueError(f"{key}[{index}]", f"region lies outside the domain {domain.describe()}")
         blocks = self._check_blocks()
+        if self.coupling.highlight_block and self.coupling.highlight_block not in blocks:
+            raise SceneValueError("coupling.highlight_block", f"no block named '{self.coupling.highlight_block}'")
         seen: set[str] = set()
         for index, probe in enumerate(self.probe):
             if probe.name in seen:

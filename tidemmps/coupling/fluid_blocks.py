@@ -1,0 +1,256 @@
+"""Water ↔ blocks, the indirect coupling of Gotoh et al. (2008) (physics.md §7), and the consistent variant.
+
+Water particles never see block particles in the MPS sums. Instead, every MPS step:
+
+1. ``apply`` (an MPS body force, right after the predictor): a water particle within (l0 + d0)/2 of a block
+   particle feels a quadratic drag on its velocity *normal* to the nearest block face, relative to that block
+   particle, u_n ← u_n / (1 + Δt K_b |u_n|), K_b = ½ C_Db (1 − γ_b)/γ_b / d0 (eq. 20, semi-implicit). The momentum
+   it removes is summed per block (its reaction, ``drag_force``, acts on the block in the consistent mode).
+2. ``transfer`` (after the pressure solve): the band integral of the water pressure over each block's faces,
+   F = Σ_j −p_j n_F ΔA with ΔA = l0² / r_elb, torque about the centroid from the perpendicular foot ξ_j (eqs.
+   18–19, face-only rule). A water particle belongs to the band of face F when its perpendicular foot lies on F
+   and it is 0 < s ≤ r_elb outside F (the nearest such face if two qualify); particles inside any block outline
+   take no part. Two sums are kept: the pressure as sampled (``paper``) and the pressure extrapolated
+   hydrostatically to the foot, p_j + ρ g⃗·(ξ_j − r_j) (``consistent``, exact buoyancy with α_b = 1 for a linear
+   pressure field). The held external load of the DEM becomes α_b F_mode (+ the drag reaction when enabled).
+
+Block outlines must be convex (rectangles and convex polygons): "inside" means behind every face.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+from tidemmps import runtime
+from tidemmps.runtime import real_dtype
+
+FLUID = 0
+
+
+@dataclass(frozen=True)
+class CouplingSettings:
+    mode: str = "consistent"           # which band sum drives the blocks: "paper" | "consistent"
+    band_width: float = 0.04           # r_elb [m]
+    alpha_b: float = 1.0
+    drag_coefficient: float = 1.0      # C_Db
+    block_porosity: float = 0.2        # γ_b
+    drag_reaction: bool = True
+    density: float = 1000.0            # ρ of water [kg/m³]
+    gravity: float = 9.81              # [m/s²]
+    fluid_spacing: float = 0.01        # l0 [m]
+    block_spacing: float = 0.01        # d0 [m]
+    highlight_block: int = -1          # block index whose band particles are flagged for output
+
+    @property
+    def drag_constant(self) -> float:
+        """K_b = ½ C_Db (1 − γ_b)/γ_b / d0 [1/m]."""
+        return 0.5 * self.drag_coefficient * (1.0 - self.block_porosity) / self.block_porosity / self.block_spacing
+
+
+def outward_faces(outline: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A [k, 2], B [k, 2], outward unit normal [k, 2]) of a closed outline, either orientation."""
+    a = np.asarray(outline, float)
+    b = np.roll(a, -1, axis=0)
+    twice_area = np.sum(a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1])
+    edge = b - a
+    normal = np.column_stack([edge[:, 1], -edge[:, 0]]) * (1.0 if twice_area > 0 else -1.0)
+    return a, b, normal / np.linalg.norm(normal, axis=1)[:, None]
+
+
+def is_convex(outline: np.ndarray) -> bool:
+    a = np.asarray(outline, float)
+    e1, e2 = np.roll(a, -1, axis=0) - a, np.roll(a, -2, axis=0) - np.roll(a, -1, axis=0)
+    turn = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    return bool(np.all(turn >= -1e-12) or np.all(turn <= 1e-12))
+
+
+@ti.data_oriented
+class FluidBlockCoupling:
+    """Band pressure forces and overlap drag between one MPS solver and one DEM solver."""
+
+    def __init__(self, fluid, blocks, settings: CouplingSettings):
+        self.fluid, self.blocks, self.settings = fluid, blocks, settings
+        shapes = blocks.shapes
+        faces = [outward_faces(s.outline) for s in shapes]
+        counts = [len(f[0]) for f in faces]
+        b, n = len(shapes), fluid.state.count
+        dtype = real_dtype()
+        self.block_count = b
+        self.face_a = ti.Vector.field(2, float, sum(counts))
+        self.face_b = ti.Vector.field(2, float, sum(counts))
+        self.face_n = ti.Vector.field(2, float, sum(counts))
+        self.face_begin = ti.field(ti.i32, b + 1)
+        self.reach = ti.field(float, b)                  # bounding radius of the outline [m]
+        self.face_a.from_numpy(np.concatenate([f[0] for f in faces]).astype(dtype))
+        self.face_b.from_numpy(np.concatenate([f[1] for f in faces]).astype(dtype))
+        self.face_n.from_numpy(np.concatenate([f[2] for f in faces]).astype(dtype))
+        self.face_begin.from_numpy(np.concatenate([[0], np.cumsum(counts)]).astype(np.int32))
+        self.reach.from_numpy(np.array([np.linalg.norm(s.outline, axis=1).max() for s in shapes], dtype))
+        # per block, per step
+        self.force_paper = ti.Vector.field(2, float, b)      # band sum with the sampled pressure [N/m]
+        self.torque_paper = ti.field(float, b)
+        self.force_consistent = ti.Vector.field(2, float, b)  # band sum with the foot pressure [N/m]
+        self.torque_consistent = ti.field(float, b)
+        self.drag_force = ti.Vector.field(2, float, b)        # reaction of the overlap drag [N/m]
+        self.drag_torque = ti.field(float, b)
+        # per water particle, scratch
+        self.dv = ti.Vector.field(2, float, n)
+        self.highlight = ti.field(ti.i32, n)                 # 1: in the band of the highlighted block
+        self.paper_mode = int(settings.mode == "paper")
+
+    # --- 1. overlap drag (an MPS body force) --------------------------------------------------------------
+    def apply(self, state, neighbors, dt: float) -> None:
+        s = self.settings
+        d = self.blocks.fields
+        _apply_overlap_drag(state, d, self.blocks.cells, self, 0.5 * (s.fluid_spacing + s.block_spacing),
+                            s.drag_constant, s.density * s.fluid_spacing**2, dt)
+
+    # --- 2. band pressure force, handed to the DEM as its held load ---------------------------------------
+    def transfer(self) -> None:
+        s = self.settings
+        _integrate_band_pressure(self.fluid.state, self.blocks.fields, self, s.band_width,
+                                 s.fluid_spacing**2 / s.band_width, s.density * s.gravity, s.highlight_block)
+        _hold_fluid_load(self.blocks.fields, self, s.alpha_b, self.paper_mode, int(s.drag_reaction))
+
+    def frame(self) -> dict[str, np.ndarray]:
+        """Host copy of the per-block fluid loads (keys as ``recorders.base.BlockState``)."""
+        paper = self.paper_mode
+        force = self.force_paper if paper else self.force_consistent
+        torque = self.torque_paper if paper else self.torque_consistent
+        as64 = lambda f: f.to_numpy().astype(np.float64)  # noqa: E731
+        return {"pressure_force": as64(force), "pressure_torque": as64(torque),
+                "pressure_force_paper": as64(self.force_paper), "pressure_force_consistent":
+                as64(self.force_consistent), "drag_force": as64(self.drag_force), "drag_torque": as64(self.drag_torque)}
+
+    def highlighted(self) -> np.ndarray:
+        """[count] bool by particle slot: in the band of ``settings.highlight_block`` at the last transfer."""
+        return self.highlight.to_numpy() > 0
+
+
+@ti.func
+def rotate(v, c, s):
+    return ti.Vector([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+@ti.kernel
+def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.template(), cp: ti.template(),
+                        reach: float, k_drag: float, water_mass: float, dt: float):
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for b in range(cp.block_count):
+        cp.drag_force[b] = ti.Vector([0.0, 0.0])
+        cp.drag_torque[b] = 0.0
+    for i in range(state.count):
+        cp.dv[i] = ti.Vector([0.0, 0.0])
+        if state.kind[i] == FLUID:
+            xi = state.x[i]
+            nearest, best = -1, reach * reach
+            ci = cells.cell_coords(xi)
+            for dx, dz in ti.ndrange((-1, 2), (-1, 2)):
+                cx, cz = ci[0] + dx, ci[1] + dz
+                if 0 <= cx < cells.nx and 0 <= cz < cells.nz:
+                    c = cx * cells.nz + cz
+                    for slot in range(cells.cell_start[c], cells.cell_start[c + 1]):
+                        k = cells.sorted[slot]
+                        if k < d.particle_count:
+                            r2 = (d.x[k] - xi).dot(d.x[k] - xi)
+                            if r2 < best:
+                                nearest, best = k, r2
+            if nearest >= 0:
+                b = d.owner[nearest]
+                cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
+                q = rotate(xi - d.pos[b], cs, -sn)  # body frame
+                normal = ti.Vector([0.0, 0.0])
+                closest = 1e30
+                for face in range(cp.face_begin[b], cp.face_begin[b + 1]):
+                    a, e = cp.face_a[face], cp.face_b[face]
+                    t = ti.math.clamp((q - a).dot(e - a) / (e - a).dot(e - a), 0.0, 1.0)
+                    gap = (q - (a + t * (e - a))).norm()
+                    if gap < closest:
+                        closest, normal = gap, cp.face_n[face]
+                n = rotate(normal, cs, sn)
+                u_n = (state.v[i] - d.v[nearest]).dot(n)
+                change = u_n / (1.0 + dt * k_drag * ti.abs(u_n)) - u_n
+                dv = change * n
+                cp.dv[i] = dv
+                reaction = -water_mass * dv / dt  # force of the water on the block
+                cp.drag_force[b] += reaction
+                cp.drag_torque[b] += (xi - d.pos[b])[0] * reaction[1] - (xi - d.pos[b])[1] * reaction[0]
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for i in range(state.count):
+        state.v[i] += cp.dv[i]
+        state.x[i] += dt * cp.dv[i]
+
+
+@ti.func
+def inside_outline(cp, b, q) -> ti.i32:
+    inside = 1
+    for face in range(cp.face_begin[b], cp.face_begin[b + 1]):
+        if (q - cp.face_a[face]).dot(cp.face_n[face]) > 0.0:
+            inside = 0
+    return inside
+
+
+@ti.kernel
+def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.template(), band: float,
+                             area: float, rho_g: float, highlight: ti.i32):
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for b in range(cp.block_count):
+        cp.force_paper[b] = ti.Vector([0.0, 0.0])
+        cp.force_consistent[b] = ti.Vector([0.0, 0.0])
+        cp.torque_paper[b] = 0.0
+        cp.torque_consistent[b] = 0.0
+    for i in range(state.count):
+        cp.highlight[i] = 0
+        if state.kind[i] == FLUID:
+            xi = state.x[i]
+            covered = 0
+            for b in range(cp.block_count):
+                rel = xi - d.pos[b]
+                if rel.dot(rel) < cp.reach[b] ** 2:
+                    cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
+                    if inside_outline(cp, b, rotate(rel, cs, -sn)):
+                        covered = 1
+            if not covered:
+                p = state.p[i]
+                for b in range(cp.block_count):
+                    rel = xi - d.pos[b]
+                    if rel.dot(rel) < (cp.reach[b] + band) ** 2:
+                        cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
+                        q = rotate(rel, cs, -sn)
+                        best, chosen, foot = band, -1, ti.Vector([0.0, 0.0])
+                        for face in range(cp.face_begin[b], cp.face_begin[b + 1]):
+                            a, e = cp.face_a[face], cp.face_b[face]
+                            t = (q - a).dot(e - a) / (e - a).dot(e - a)
+                            s = (q - a).dot(cp.face_n[face])
+                            if 0.0 <= t <= 1.0 and 0.0 < s <= best:
+                                best, chosen, foot = s, face, a + t * (e - a)
+                        if chosen >= 0:
+                            n = rotate(cp.face_n[chosen], cs, sn)
+                            arm = rotate(foot, cs, sn)           # ξ − r_G
+                            xi_foot = d.pos[b] + arm
+                            p_foot = p - rho_g * (xi_foot[1] - xi[1])  # p + ρ g⃗·(ξ − r), g⃗ = (0, −g)
+                            f_paper = -p * area * n
+                            f_cons = -p_foot * area * n
+                            cp.force_paper[b] += f_paper
+                            cp.force_consistent[b] += f_cons
+                            cp.torque_paper[b] += arm[0] * f_paper[1] - arm[1] * f_paper[0]
+                            cp.torque_consistent[b] += arm[0] * f_cons[1] - arm[1] * f_cons[0]
+                            if b == highlight:
+                                cp.highlight[i] = 1
+
+
+@ti.kernel
+def _hold_fluid_load(d: ti.template(), cp: ti.template(), alpha_b: float, paper: ti.i32, reaction: ti.i32):
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for b in range(cp.block_count):
+        force, torque = cp.force_consistent[b], cp.torque_consistent[b]
+        if paper:
+            force, torque = cp.force_paper[b], cp.torque_paper[b]
+        d.force_ext[b] = alpha_b * force
+        d.torque_ext[b] = alpha_b * torque
+        if reaction:
+            d.force_ext[b] += cp.drag_force[b]
+            d.torque_ext[b] += cp.drag_torque[b]

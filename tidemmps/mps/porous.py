@@ -1,0 +1,93 @@
+"""Permeable rubble mound (physics.md §4): quadratic drag on the water particles inside the mound polygons.
+
+Per unit mass of water, F = −K |ū| ū with K = ½ C_Dm (1 − γ_m)/γ_m / d0 and ū the local mean velocity (Shepard
+average with W(r) = (1 − r/r_a)², r_a = 2.1 d0, over the particle itself and its fluid neighbours). It is applied
+semi-implicitly after the predictor, u* ← u* / (1 + Δt K |ū|), which is stable for any Δt, and the predicted
+position follows the changed velocity. Which particles are "inside" is decided every step from their current
+position (even–odd rule), so water flowing out of the mound stops feeling the drag.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import taichi as ti
+
+from tidemmps import runtime
+from tidemmps.mps.operators import FLUID
+from tidemmps.runtime import real_dtype
+
+MEAN_VELOCITY_RADIUS = 2.1  # r_a / d0 of the local mean velocity (physics.md §4.2)
+
+
+def mound_drag_coefficient(drag_coefficient: float, porosity: float, spacing: float) -> float:
+    """K = ½ C_Dm (1 − γ)/γ / d0 [1/m]."""
+    return 0.5 * drag_coefficient * (1.0 - porosity) / porosity / spacing
+
+
+@ti.func
+def inside_polygon(x, vertex: ti.template(), begin: ti.i32, end: ti.i32) -> ti.i32:
+    """Even–odd ray casting against the closed polygon ``vertex[begin:end]``."""
+    inside = 0
+    for k in range(begin, end):
+        a = vertex[k]
+        b = vertex[begin + (k - begin + 1) % (end - begin)]
+        if (a[1] > x[1]) != (b[1] > x[1]):
+            x_cross = a[0] + (x[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
+            if x[0] < x_cross:
+                inside = 1 - inside
+    return inside
+
+
+@ti.data_oriented
+class MoundDrag:
+    """The mounds of a scene as polygons on the device; ``apply`` is an MPS body force (after the predictor)."""
+
+    def __init__(self, polygons: list[np.ndarray], coefficients: list[float], spacing: float, particle_count: int):
+        counts = [len(p) for p in polygons]
+        self.mound_count = len(polygons)
+        self.vertex = ti.Vector.field(2, float, sum(counts))
+        self.begin = ti.field(ti.i32, self.mound_count + 1)
+        self.coefficient = ti.field(float, self.mound_count)   # K [1/m]
+        self.dv = ti.Vector.field(2, float, particle_count)
+        self.inside = ti.field(ti.i32, particle_count)        # mound index + 1, 0 outside (for output)
+        dtype = real_dtype()
+        self.vertex.from_numpy(np.concatenate(polygons).astype(dtype))
+        self.begin.from_numpy(np.concatenate([[0], np.cumsum(counts)]).astype(np.int32))
+        self.coefficient.from_numpy(np.asarray(coefficients, dtype))
+        self.radius = MEAN_VELOCITY_RADIUS * spacing
+
+    def apply(self, state, neighbors, dt: float) -> None:
+        _apply_mound_drag(state, neighbors, self, self.radius, dt)
+
+    def inside_mask(self) -> np.ndarray:
+        """[count] bool, by particle slot (not id): inside a mound at the last application."""
+        return self.inside.to_numpy() > 0
+
+
+@ti.kernel
+def _apply_mound_drag(state: ti.template(), nb: ti.template(), m: ti.template(), radius: float, dt: float):
+    for i in range(state.count):
+        m.dv[i] = ti.Vector([0.0, 0.0])
+        m.inside[i] = 0
+        if state.kind[i] == FLUID:
+            k_drag = 0.0
+            for mound in range(m.mound_count):
+                if m.inside[i] == 0 and inside_polygon(state.x[i], m.vertex, m.begin[mound], m.begin[mound + 1]):
+                    m.inside[i] = mound + 1
+                    k_drag = m.coefficient[mound]
+            if k_drag > 0.0:
+                mean = state.v[i]
+                total = 1.0
+                for k in range(nb.neighbor_count[i]):
+                    j = nb.neighbors[i, k]
+                    r = (state.x[j] - state.x[i]).norm()
+                    if state.kind[j] == FLUID and r < radius:
+                        w = (1.0 - r / radius) ** 2
+                        mean += w * state.v[j]
+                        total += w
+                mean /= total
+                m.dv[i] = state.v[i] * (1.0 / (1.0 + dt * k_drag * mean.norm()) - 1.0)
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for i in range(state.count):
+        state.v[i] += m.dv[i]
+        state.x[i] += dt * m.dv[i]
