@@ -7,17 +7,22 @@ Water particles never see block particles in the MPS sums. Instead, every MPS st
    particle, u_n ← u_n / (1 + Δt K_b |u_n|), K_b = ½ C_Db (1 − γ_b)/γ_b / d0 (eq. 20, semi-implicit). The momentum
    it removes is summed per block (its reaction, ``drag_force``, acts on the block in the consistent mode).
 2. ``transfer`` (after the pressure solve): the band integral of the water pressure over each block's faces,
-   F = Σ_j −p_j n_F ΔA with ΔA = l0² / r_elb, torque about the centroid from the perpendicular foot ξ_j (eqs.
-   18–19, face-only rule). A water particle belongs to the band of face F when its perpendicular foot lies on F
-   and it is 0 < s ≤ r_elb outside F (the nearest such face if two qualify); particles inside any block outline
-   take no part. Two sums are kept: the pressure as sampled (``paper``) and the pressure extrapolated
-   hydrostatically to the foot, p_j + ρ g⃗·(ξ_j − r_j) (``consistent``, exact buoyancy with α_b = 1 for a linear
-   pressure field). The held external load of the DEM becomes α_b F_mode (+ the drag reaction when enabled).
+   with the torque about the centroid from the perpendicular feet ξ_j (eqs. 18–19, face-only rule). A water
+   particle belongs to the band of face F when its perpendicular foot lies on F and it is 0 < s ≤ r_elb outside
+   F (the nearest such face if two qualify); particles inside any block outline take no part. The face force is
+   the surface integral of the band-averaged pressure, F = −n_F L ⟨p⟩_band, each particle carrying L / N_band of
+   the face (physics.md's ΔA = d0²/r_elb is that weight for a full band on the lattice; dividing by the band's
+   actual count instead makes the force independent of how many particles happen to sit in the band: with the
+   fixed ΔA one particle more or less in a band of 32 changes the face force by 3 % of the *absolute* face
+   pressure, 12 % of the buoyancy at a depth of four block heights, measured; docs/coupling.md).
+   Two forces are kept: ``paper`` with the pressures as sampled, and ``consistent`` with each band pressure
+   extrapolated hydrostatically to its foot, p_j + ρ g⃗·(ξ_j − r_j) (exact buoyancy with α_b = 1 for a linear
+   pressure field).
+   The held external load of the DEM becomes α_b F_mode (+ the drag reaction when enabled).
 
 Block outlines must be convex (rectangles and convex polygons): "inside" means behind every face.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 
@@ -83,6 +88,8 @@ class FluidBlockCoupling:
         self.face_b = ti.Vector.field(2, float, sum(counts))
         self.face_n = ti.Vector.field(2, float, sum(counts))
         self.face_begin = ti.field(ti.i32, b + 1)
+        self.face_count = ti.field(ti.i32, sum(counts))             # band particles of each face, this step
+        self.face_sums = ti.Vector.field(4, float, sum(counts))     # Σp, Σp t, Σp_foot, Σp_foot t
         self.reach = ti.field(float, b)                  # bounding radius of the outline [m]
         self.face_a.from_numpy(np.concatenate([f[0] for f in faces]).astype(dtype))
         self.face_b.from_numpy(np.concatenate([f[1] for f in faces]).astype(dtype))
@@ -111,8 +118,9 @@ class FluidBlockCoupling:
     # --- 2. band pressure force, handed to the DEM as its held load ---------------------------------------
     def transfer(self) -> None:
         s = self.settings
-        _integrate_band_pressure(self.fluid.state, self.blocks.fields, self, s.band_width,
-                                 s.fluid_spacing**2 / s.band_width, s.density * s.gravity, s.highlight_block)
+        _integrate_band_pressure(self.fluid.state, self.blocks.fields, self, s.band_width, s.density * s.gravity,
+                                 s.highlight_block)
+        _sum_face_forces(self.blocks.fields, self)
         _hold_fluid_load(self.blocks.fields, self, s.alpha_b, self.paper_mode, int(s.drag_reaction))
 
     def frame(self) -> dict[str, np.ndarray]:
@@ -195,13 +203,13 @@ def inside_outline(cp, b, q) -> ti.i32:
 
 @ti.kernel
 def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.template(), band: float,
-                             area: float, rho_g: float, highlight: ti.i32):
+                             rho_g: float, highlight: ti.i32):
+    """Per face: the count of band particles and the sums of p and p·t (sampled, and extrapolated to the foot),
+    t the foot's position along the face (0 at A, 1 at B)."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for b in range(cp.block_count):
-        cp.force_paper[b] = ti.Vector([0.0, 0.0])
-        cp.force_consistent[b] = ti.Vector([0.0, 0.0])
-        cp.torque_paper[b] = 0.0
-        cp.torque_consistent[b] = 0.0
+    for face in range(cp.face_a.shape[0]):
+        cp.face_count[face] = 0
+        cp.face_sums[face] = ti.Vector([0.0, 0.0, 0.0, 0.0])
     for i in range(state.count):
         cp.highlight[i] = 0
         if state.kind[i] == FLUID:
@@ -220,26 +228,49 @@ def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.temp
                     if rel.dot(rel) < (cp.reach[b] + band) ** 2:
                         cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
                         q = rotate(rel, cs, -sn)
-                        best, chosen, foot = band, -1, ti.Vector([0.0, 0.0])
+                        best, chosen, along = band, -1, 0.0
                         for face in range(cp.face_begin[b], cp.face_begin[b + 1]):
                             a, e = cp.face_a[face], cp.face_b[face]
                             t = (q - a).dot(e - a) / (e - a).dot(e - a)
                             s = (q - a).dot(cp.face_n[face])
                             if 0.0 <= t <= 1.0 and 0.0 < s <= best:
-                                best, chosen, foot = s, face, a + t * (e - a)
+                                best, chosen, along = s, face, t
                         if chosen >= 0:
-                            n = rotate(cp.face_n[chosen], cs, sn)
-                            arm = rotate(foot, cs, sn)           # ξ − r_G
-                            xi_foot = d.pos[b] + arm
-                            p_foot = p - rho_g * (xi_foot[1] - xi[1])  # p + ρ g⃗·(ξ − r), g⃗ = (0, −g)
-                            f_paper = -p * area * n
-                            f_cons = -p_foot * area * n
-                            cp.force_paper[b] += f_paper
-                            cp.force_consistent[b] += f_cons
-                            cp.torque_paper[b] += arm[0] * f_paper[1] - arm[1] * f_paper[0]
-                            cp.torque_consistent[b] += arm[0] * f_cons[1] - arm[1] * f_cons[0]
+                            # the foot lies s below the particle along −n: p + ρ g⃗·(ξ − r) = p + ρ g s n_z (world)
+                            n_z = rotate(cp.face_n[chosen], cs, sn)[1]
+                            p_foot = p + rho_g * best * n_z
+                            cp.face_count[chosen] += 1
+                            cp.face_sums[chosen] += ti.Vector([p, p * along, p_foot, p_foot * along])
                             if b == highlight:
                                 cp.highlight[i] = 1
+
+
+@ti.kernel
+def _sum_face_forces(d: ti.template(), cp: ti.template()):
+    """Per block, from the face sums: F = −n L ⟨p⟩, the face length times the band-mean pressure (sampled for
+    ``paper``, extrapolated to the feet for ``consistent``); torques from the foot positions A + t (B − A) about
+    the centroid (computed in the body frame; a 2-D cross product is invariant under rotation)."""
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for b in range(cp.block_count):
+        cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
+        force_paper, force_cons = ti.Vector([0.0, 0.0]), ti.Vector([0.0, 0.0])
+        torque_paper, torque_cons = 0.0, 0.0
+        for face in range(cp.face_begin[b], cp.face_begin[b + 1]):
+            count = cp.face_count[face]
+            if count > 0:
+                a, e, n = cp.face_a[face], cp.face_b[face], cp.face_n[face]
+                sums = cp.face_sums[face]
+                lever_a = a[0] * n[1] - a[1] * n[0]                  # A × n
+                lever_e = (e - a)[0] * n[1] - (e - a)[1] * n[0]      # (B − A) × n
+                weight = (e - a).norm() / count                      # face length per band particle
+                force_paper += -weight * sums[0] * n
+                torque_paper += -weight * (sums[0] * lever_a + sums[1] * lever_e)
+                force_cons += -weight * sums[2] * n
+                torque_cons += -weight * (sums[2] * lever_a + sums[3] * lever_e)
+        cp.force_paper[b] = rotate(force_paper, cs, sn)
+        cp.force_consistent[b] = rotate(force_cons, cs, sn)
+        cp.torque_paper[b] = torque_paper
+        cp.torque_consistent[b] = torque_cons
 
 
 @ti.kernel

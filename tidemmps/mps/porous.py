@@ -7,7 +7,6 @@ position follows the changed velocity. Which particles are "inside" is decided e
 position (even–odd rule), so water flowing out of the mound stops feeling the drag.
 """
 
-from __future__ import annotations
 
 import numpy as np
 import taichi as ti
