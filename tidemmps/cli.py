@@ -1,4 +1,4 @@
-"""Command line: ``tidemmps run | check | view | bench``.
+"""Command line: ``tidemmps run | check | calibrate | view | bench``.
 
 Bad input ends with one line on stderr naming the file and key, and exit status 2; a run that had to stop
 (NaN, escape, solver divergence) ends with one line saying what, where and what to change, exit status 3.
@@ -49,6 +49,13 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress output")
     check = sub.add_parser("check", help="validate a scene and print what it would build, without running it")
     _scene_arguments(check, optional=False)
+    calibrate = sub.add_parser("calibrate", help="still-water buoyancy of the scene's blocks (held fixed) in both "
+                               "coupling modes, and the alpha_b that would restore it")
+    _scene_arguments(calibrate, optional=False)
+    calibrate.add_argument("--time", type=float, default=1.0, help="simulated seconds (default 1; the second half "
+                           "is averaged)")
+    calibrate.add_argument("--out", type=Path, help="also write the table as JSON to this file")
+    calibrate.add_argument("--threads", type=int, default=0, help="CPU threads (default: all cores)")
     view = sub.add_parser("view", help="open a run (folder or .rrd) in the rerun viewer")
     view.add_argument("run", type=Path)
     bench = sub.add_parser("bench", help="measure speed: dam break at several resolutions, PPE solvers, DEM blocks")
@@ -116,6 +123,27 @@ def _print_blocks(b: dict) -> None:
           f"{b['critical_dt_s']:.3g} s ({b['critical_contact']} contacts)")
 
 
+def cmd_calibrate(args) -> int:
+    scene = _load(args)
+    if not args.time > 0:
+        raise SceneError("--time", "", f"must be > 0 (got {args.time:g})")
+    from tidemmps.calibrate import calibrate
+
+    rows = calibrate(scene, args.time, args.threads)
+    print(f"still-water buoyancy of {scene.name}, blocks held fixed, mean of t = {args.time / 2:g}-{args.time:g} s")
+    print(f"{'block':<16} {'rho g V [N/m]':>14} {'paper Fz':>10} {'ratio':>7} {'alpha_b':>8} "
+          f"{'consistent Fz':>14} {'ratio':>7} {'alpha_b':>8}")
+    for r in rows:
+        print(f"{r['block']:<16} {r['buoyancy_reference_N_per_m']:>14.4g} {r['paper_Fz_N_per_m']:>10.4g} "
+              f"{r['paper_ratio']:>7.4f} {r['paper_alpha_b']:>8.4f} {r['consistent_Fz_N_per_m']:>14.4g} "
+              f"{r['consistent_ratio']:>7.4f} {r['consistent_alpha_b']:>8.4f}")
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(rows, indent=2) + "\n")
+        print(f"wrote {args.out}")
+    return 0
+
+
 def cmd_view(args) -> int:
     import subprocess
 
@@ -135,7 +163,8 @@ def cmd_bench(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    command = {"run": cmd_run, "check": cmd_check, "view": cmd_view, "bench": cmd_bench}[args.command]
+    command = {"run": cmd_run, "check": cmd_check, "calibrate": cmd_calibrate, "view": cmd_view,
+               "bench": cmd_bench}[args.command]
     try:
         return command(args)
     except TidemmpsError as exc:

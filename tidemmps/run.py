@@ -91,7 +91,9 @@ def run_info(scene, particles, simulation) -> RunInfo:
         support_position=scene_support_points(scene) if dem else None,
         wall_segments=wall_segments(scene) if dem else None,
         contact_force_scale=contact_force_scale(scene, blocks), block_particles=scene.output.block_particles,
-        contact_arrows=scene.output.contact_arrows)
+        contact_arrows=scene.output.contact_arrows,
+        mound_polygons=tuple(np.asarray(m.points, float) for m in scene.mound),
+        coupled=simulation.coupling is not None, alpha_b=scene.coupling.effective_alpha_b)
 
 
 def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progress: bool = True,

@@ -61,9 +61,9 @@ class Simulation:
     drag on the water is one of the fluid's body forces.
     """
 
-    def __init__(self, fluid, blocks, probes: list[Probe], clock: Clock, coupling=None):
+    def __init__(self, fluid, blocks, probes: list[Probe], clock: Clock, coupling=None, mound=None):
         self.fluid, self.blocks, self.probes, self.clock = fluid, blocks, probes, clock
-        self.coupling = coupling
+        self.coupling, self.mound = coupling, mound
         self.time = 0.0
         self.max_speed = max(fluid.check_health() if fluid else 0.0,
                              blocks.check_health().max_speed if blocks else 0.0)
@@ -105,16 +105,30 @@ class Simulation:
         else:
             host = {"position": np.zeros((0, 2)), "velocity": np.zeros((0, 2)), "pressure": np.zeros(0),
                     "kind": np.zeros(0, np.int32)}
-        blocks = None
-        if self.blocks is not None:
-            points, forces = self.blocks.contacts()
-            blocks = BlockState(**self.blocks.frame(), contact_points=points, contact_forces=forces,
-                                particle_position=self.blocks.particle_positions())
+        blocks = self._block_state(host) if self.blocks is not None else None
         reading = ProbeReading(host["position"], host["velocity"], host["pressure"], host["kind"], blocks)
         values = {p.name: np.asarray(p.measure(reading), dtype=np.float64) for p in self.probes}
         events = tuple(event for p in self.probes for event in p.take_events())
+        state = self.fluid.state if self.fluid is not None else None
+        mound = state.by_id(self.mound.inside_mask()) if self.mound is not None else None
+        band = state.by_id(self.coupling.highlighted()) if self.coupling is not None else None
         return Snapshot(self.step_count, self.time, host["position"], host["velocity"], host["pressure"], values,
-                        blocks, events)
+                        blocks, events, mound, band)
+
+    def _block_state(self, host) -> BlockState:
+        points, forces = self.blocks.contacts()
+        frame = self.blocks.frame()
+        loads = {}
+        if self.coupling is not None:
+            from tidemmps.coupling.fluid_blocks import buoyancy_reference
+
+            s = self.coupling.settings
+            water = host["position"][host["kind"] == 0]
+            loads = self.coupling.frame()
+            loads["buoyancy_reference"] = buoyancy_reference(self.blocks.shapes, frame["position"], frame["angle"],
+                                                             water, s.fluid_spacing, s.density * s.gravity)
+        return BlockState(**frame, contact_points=points, contact_forces=forces,
+                          particle_position=self.blocks.particle_positions(), **loads)
 
     def counts(self) -> dict[str, int]:
         counts = self.fluid.counts() if self.fluid is not None else {}

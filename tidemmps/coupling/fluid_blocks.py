@@ -4,7 +4,8 @@ Water particles never see block particles in the MPS sums. Instead, every MPS st
 
 1. ``apply`` (an MPS body force, right after the predictor): a water particle within (l0 + d0)/2 of a block
    particle feels a quadratic drag on its velocity *normal* to the nearest block face, relative to that block
-   particle, u_n ← u_n / (1 + Δt K_b |u_n|), K_b = ½ C_Db (1 − γ_b)/γ_b / d0 (eq. 20, semi-implicit). The momentum
+   particle, u_n ← f(Δt K_b |u_n|) u_n, K_b = ½ C_Db (1 − γ_b)/γ_b / d0 (eq. 20; f as ``mps.porous.drag_factor``,
+   stable for any Δt and exact in steady flow). The momentum
    it removes is summed per block (its reaction, ``drag_force``, acts on the block in the consistent mode).
 2. ``transfer`` (after the pressure solve): the band integral of the water pressure over each block's faces,
    with the torque about the centroid from the perpendicular feet ξ_j (eqs. 18–19, face-only rule). A water
@@ -30,6 +31,7 @@ import numpy as np
 import taichi as ti
 
 from tidemmps import runtime
+from tidemmps.mps.porous import drag_factor
 from tidemmps.runtime import real_dtype
 
 FLUID = 0
@@ -124,18 +126,56 @@ class FluidBlockCoupling:
         _hold_fluid_load(self.blocks.fields, self, s.alpha_b, self.paper_mode, int(s.drag_reaction))
 
     def frame(self) -> dict[str, np.ndarray]:
-        """Host copy of the per-block fluid loads (keys as ``recorders.base.BlockState``)."""
+        """Host copy of the per-block fluid loads of the scene's mode, before α_b (keys as
+        ``recorders.base.BlockState``)."""
         paper = self.paper_mode
         force = self.force_paper if paper else self.force_consistent
         torque = self.torque_paper if paper else self.torque_consistent
-        as64 = lambda f: f.to_numpy().astype(np.float64)  # noqa: E731
-        return {"pressure_force": as64(force), "pressure_torque": as64(torque),
-                "pressure_force_paper": as64(self.force_paper), "pressure_force_consistent":
-                as64(self.force_consistent), "drag_force": as64(self.drag_force), "drag_torque": as64(self.drag_torque)}
+        return {"pressure_force": _host(force), "pressure_torque": _host(torque),
+                "drag_force": _host(self.drag_force), "drag_torque": _host(self.drag_torque)}
+
+    def band_forces(self) -> dict[str, np.ndarray]:
+        """Both band forces of the last step, [B, 2] [N/m]: ``paper`` and ``consistent``."""
+        return {"paper": _host(self.force_paper), "consistent": _host(self.force_consistent)}
 
     def highlighted(self) -> np.ndarray:
         """[count] bool by particle slot: in the band of ``settings.highlight_block`` at the last transfer."""
         return self.highlight.to_numpy() > 0
+
+
+def _host(field) -> np.ndarray:
+    return field.to_numpy().astype(np.float64)
+
+
+def submerged_area(outline: np.ndarray, level: float) -> float:
+    """Area [m²] of the closed polygon ``outline`` [k, 2] (world) below z = ``level`` (one half-plane clip)."""
+    clipped = []
+    for a, b in zip(outline, np.roll(outline, -1, axis=0)):
+        a_in, b_in = a[1] <= level, b[1] <= level
+        if a_in:
+            clipped.append(a)
+        if a_in != b_in:
+            t = (level - a[1]) / (b[1] - a[1])
+            clipped.append(a + t * (b - a))
+    if len(clipped) < 3:
+        return 0.0
+    c = np.array(clipped)
+    d = np.roll(c, -1, axis=0)
+    return 0.5 * abs(float(np.sum(c[:, 0] * d[:, 1] - d[:, 0] * c[:, 1])))
+
+
+def buoyancy_reference(shapes, position: np.ndarray, angle: np.ndarray, fluid_position: np.ndarray,
+                       spacing: float, rho_g: float) -> np.ndarray:
+    """ρ g A_sub [N/m] per block: A_sub is the block's outline below the local water level, the top of the
+    highest water particle (+ l0/2) within the block's horizontal extent widened by 2 l0."""
+    out = np.zeros(len(shapes))
+    for k, shape in enumerate(shapes):
+        outline = shape.world_outline(position[k], angle[k])
+        low, high = outline[:, 0].min() - 2 * spacing, outline[:, 0].max() + 2 * spacing
+        strip = fluid_position[(fluid_position[:, 0] >= low) & (fluid_position[:, 0] <= high)]
+        if len(strip):
+            out[k] = rho_g * submerged_area(outline, float(strip[:, 1].max()) + 0.5 * spacing)
+    return out
 
 
 @ti.func
@@ -180,7 +220,7 @@ def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.templa
                         closest, normal = gap, cp.face_n[face]
                 n = rotate(normal, cs, sn)
                 u_n = (state.v[i] - d.v[nearest]).dot(n)
-                change = u_n / (1.0 + dt * k_drag * ti.abs(u_n)) - u_n
+                change = u_n * (drag_factor(dt * k_drag * ti.abs(u_n)) - 1.0)
                 dv = change * n
                 cp.dv[i] = dv
                 reaction = -water_mass * dv / dt  # force of the water on the block

@@ -2,8 +2,16 @@
 
 Per unit mass of water, F = −K |ū| ū with K = ½ C_Dm (1 − γ_m)/γ_m / d0 and ū the local mean velocity (Shepard
 average with W(r) = (1 − r/r_a)², r_a = 2.1 d0, over the particle itself and its fluid neighbours). It is applied
-semi-implicitly after the predictor, u* ← u* / (1 + Δt K |ū|), which is stable for any Δt, and the predicted
-position follows the changed velocity. Which particles are "inside" is decided every step from their current
+after the predictor as u* ← f(a) u* with a = Δt K |ū| (``drag_factor``), and the predicted position follows the
+changed velocity:
+
+    f(a) = 1 − a for a ≤ ½,   f(a) = 1/(4a) beyond   (continuous, decreasing, always in (0, 1]).
+
+Why not physics.md's semi-implicit u*/(1 + a): the pressure correction that follows restores what the drag
+removed, so in steady flow the drag per step is u a/(1 + a)/Δt = K|u|u/(1 + a), too weak by the factor
+1/(1 + a) (measured: 11 % too little head loss through a duct at a = 0.12). With 1 − a the steady drag is exact;
+the explicit factor alone would overshoot (f < 0) for a > 1, so beyond a = ½ it continues as 1/(4a), which like
+the semi-implicit form can never reverse the velocity, whatever Δt. Which particles are "inside" is decided every step from their current
 position (even–odd rule), so water flowing out of the mound stops feeling the drag.
 """
 
@@ -21,6 +29,15 @@ MEAN_VELOCITY_RADIUS = 2.1  # r_a / d0 of the local mean velocity (physics.md §
 def mound_drag_coefficient(drag_coefficient: float, porosity: float, spacing: float) -> float:
     """K = ½ C_Dm (1 − γ)/γ / d0 [1/m]."""
     return 0.5 * drag_coefficient * (1.0 - porosity) / porosity / spacing
+
+
+@ti.func
+def drag_factor(a: float) -> float:
+    """Velocity factor of one drag step with a = Δt K |ū|: exact in steady flow for a ≤ ½, in (0, 1] for any a."""
+    f = 1.0 - a
+    if a > 0.5:
+        f = 0.25 / a
+    return f
 
 
 @ti.func
@@ -85,7 +102,7 @@ def _apply_mound_drag(state: ti.template(), nb: ti.template(), m: ti.template(),
                         mean += w * state.v[j]
                         total += w
                 mean /= total
-                m.dv[i] = state.v[i] * (1.0 / (1.0 + dt * k_drag * mean.norm()) - 1.0)
+                m.dv[i] = state.v[i] * (drag_factor(dt * k_drag * mean.norm()) - 1.0)
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.count):
         state.v[i] += m.dv[i]

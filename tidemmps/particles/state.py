@@ -32,6 +32,12 @@ class ParticleState:
         self.kind.from_numpy(particles.kind.astype(np.int32))
         self.pid.from_numpy(np.arange(n, dtype=np.int32))
 
+    def by_id(self, values_by_slot: np.ndarray) -> np.ndarray:
+        """A per-particle host array reordered from storage slots to particle-id order."""
+        out = np.empty_like(values_by_slot)
+        out[self.pid.to_numpy()] = values_by_slot
+        return out
+
     def to_host(self) -> dict[str, np.ndarray]:
         """One device→host copy, returned in particle-id order (float64)."""
         pid = self.pid.to_numpy()

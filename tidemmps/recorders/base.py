@@ -99,8 +99,9 @@ class BlockState:
 
     ``position`` [B, 2] m, ``angle`` [B] rad, ``velocity`` [B, 2] m/s, ``angular_velocity`` [B] rad/s,
     ``contact_force`` [B, 2] N/m and ``contact_torque`` [B] N m/m (sum over the block's contacts, last sub-step),
-    ``external_force``/``external_torque`` (fluid), ``contact_points``/``contact_forces`` [c, 2] (m, N/m: every
-    active contact, force on the block particle), ``particle_position`` [P, 2] m (block by block) or ``None``.
+    ``external_force``/``external_torque`` (the held fluid load: α_b × pressure, plus the drag reaction when on),
+    ``contact_points``/``contact_forces`` [c, 2] (m, N/m: every active contact, force on the block particle),
+    ``particle_position`` [P, 2] m (block by block) or ``None``; with water also the fluid-load parts below.
     """
 
     position: np.ndarray
@@ -114,6 +115,11 @@ class BlockState:
     contact_points: np.ndarray
     contact_forces: np.ndarray
     particle_position: np.ndarray | None = None
+    pressure_force: np.ndarray | None = None      # [B, 2] N/m band pressure force (before α_b), with water
+    pressure_torque: np.ndarray | None = None     # [B] N m/m
+    drag_force: np.ndarray | None = None          # [B, 2] N/m reaction of the overlap drag
+    drag_torque: np.ndarray | None = None         # [B] N m/m
+    buoyancy_reference: np.ndarray | None = None  # [B] N/m ρ g × outline area below the local water level
 
 
 @dataclass(frozen=True)
@@ -162,6 +168,9 @@ class RunInfo:
     contact_force_scale: float = 0.0       # arrow length per force in rerun [m per N/m]
     block_particles: bool = False          # draw (rerun) and store (HDF5) the block particles per frame
     contact_arrows: int = 200              # strongest contacts drawn per frame in rerun
+    mound_polygons: tuple[np.ndarray, ...] = ()  # [k, 2] outlines of the permeable mounds [m]
+    coupled: bool = False                  # water and blocks: fluid-load series per block
+    alpha_b: float = 1.0                   # factor on the pressure force in the block equations
 
     def __post_init__(self) -> None:
         n = len(self.particle_kind)
@@ -223,6 +232,8 @@ class Snapshot:
     probes: dict[str, np.ndarray]
     blocks: BlockState | None = None
     events: tuple[Event, ...] = ()
+    mound_mask: np.ndarray | None = None  # [N] bool: fluid particles inside a mound
+    band_mask: np.ndarray | None = None   # [N] bool: band particles of the highlighted block
 
 
 class Recorder(abc.ABC):

@@ -48,6 +48,14 @@ BLOCK_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
     "external_force": ((2,), "N/m"),
     "external_torque": ((), "N m/m"),
 }
+# With water: the fluid load split into its parts (BlockState fields), /blocks/<name>/<field>.
+COUPLED_BLOCK_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
+    "pressure_force": ((2,), "N/m"),
+    "pressure_torque": ((), "N m/m"),
+    "drag_force": ((2,), "N/m"),
+    "drag_torque": ((), "N m/m"),
+    "buoyancy_reference": ((), "N/m"),
+}
 
 # Rows up to 4 KiB (scalars, probes, small particle sets) are grouped into chunks of about 64 KiB; larger rows
 # (particle arrays) get one frame per chunk, split along particles so that no chunk exceeds 1 MiB, the default
@@ -126,6 +134,7 @@ class HDF5Recorder(Recorder):
     def _open_blocks(f: h5py.File, info: RunInfo) -> None:
         blocks = f.create_group("blocks")
         blocks.attrs["particle_spacing"] = float(info.block_spacing)
+        blocks.attrs["alpha_b"] = float(info.alpha_b)
         blocks.attrs["names"] = [b.name for b in info.blocks]
         _series(blocks, "time", (), np.float64, "s")
         for spec in info.blocks:
@@ -139,7 +148,7 @@ class HDF5Recorder(Recorder):
                 dataset = group.create_dataset(name, data=np.asarray(data, dtype=np.float64))
                 dataset.attrs["units"] = "m"
                 dataset.attrs["frame"] = "body frame, relative to the centroid"
-            for name, (shape, units) in BLOCK_DATASETS.items():
+            for name, (shape, units) in _block_datasets(info).items():
                 _series(group, name, shape, np.float64, units)
         if info.block_particles:
             count = sum(len(b.particle_offsets) for b in info.blocks)
@@ -161,7 +170,7 @@ class HDF5Recorder(Recorder):
         _append(blocks["time"], snap.time)
         for index, spec in enumerate(info.blocks):
             group = blocks[spec.name]
-            for name in BLOCK_DATASETS:
+            for name in _block_datasets(info):
                 _append(group[name], np.asarray(getattr(state, name), dtype=np.float64)[index])
         if info.block_particles and state.particle_position is not None:
             _append(blocks["particle_position"], state.particle_position)
@@ -224,6 +233,10 @@ class HDF5Recorder(Recorder):
         steps, self._pending_steps = self._pending_steps, []
         for name in SOLVER_DATASETS:
             _append_block(f["solver"][name], np.array([getattr(s, name) for s in steps]))
+
+
+def _block_datasets(info: RunInfo) -> dict[str, tuple[tuple[int, ...], str]]:
+    return {**BLOCK_DATASETS, **(COUPLED_BLOCK_DATASETS if info.coupled else {})}
 
 
 def _open_event_log(group: h5py.Group) -> None:

@@ -36,6 +36,8 @@ class MemoryRecorder(Recorder):
                 key: None if value is None else np.array(value, dtype=np.float64)
                 for key, value in vars(snap.blocks).items()}),
             events=tuple(snap.events),
+            mound_mask=None if snap.mound_mask is None else np.array(snap.mound_mask),
+            band_mask=None if snap.band_mask is None else np.array(snap.band_mask),
         ))
 
     def close(self, status: str) -> None:

@@ -7,6 +7,9 @@ documented in ``docs/output.md``; in short:
 - ``world/domain``    static LineStrips2D, the domain outline
 - ``world/walls``     static Points2D, wall particles grey and dummy particles darker grey
 - ``world/fluid``     Points2D per frame, coloured by pressure on the fixed scale [0, pressure_color_max] Pa
+- ``world/mound_water``  Points2D per frame: the water inside a permeable mound, the pressure colour blended with
+  brown; ``world/mounds/<k>`` the mound outlines (static)
+- ``world/band``      Points2D per frame: the band particles of ``coupling.highlight_block``
 - ``world/wall_segments``  static LineStrips2D, the wall surfaces blocks touch (scenes with blocks)
 - ``world/supports``  static Points2D, fixed support discs
 - ``world/blocks/<name>``  Transform3D per frame carrying the block's pose (translation r_G, rotation θ about z);
@@ -17,7 +20,8 @@ documented in ``docs/output.md``; in short:
 - ``probes/<name>``   Scalars per frame (a velocity probe has two series, u and w; a block_pose probe has
   ``probes/<name>/<component>`` series because its components have different units)
 - ``blocks/<quantity>/<name>``  Scalars per frame per block: x, z [m], angle [deg], speed [m/s],
-  contact_force (magnitude) [N/m], contact_torque [N m/m]
+  contact_force (magnitude) [N/m], contact_torque [N m/m]; in water also pressure_force_x/z (before α_b),
+  drag_force_x/z, contact_force_x/z [N/m], pressure_torque, drag_torque [N m/m], buoyancy_reference [N/m]
 - ``events/<probe>``  TextLog, one entry per event (a block starting to move), at the event's own sim_time
 - ``solver/<field>``  Scalars per step: ppe_iterations, ppe_residual, dt, max_speed, particle_count (with fluid);
   block_max_speed, contact_count, max_overlap (with blocks)
@@ -66,6 +70,14 @@ BLOCK_SERIES: dict[str, str] = {"block_max_speed": "m/s", "contact_count": "1", 
 BLOCK_QUANTITIES: dict[str, str] = {
     "x": "m", "z": "m", "angle": "deg", "speed": "m/s", "contact_force": "N/m", "contact_torque": "N m/m",
 }
+# With water, the fluid load on each block, split into its parts (pressure before α_b, drag reaction).
+COUPLED_BLOCK_QUANTITIES: dict[str, str] = {
+    "pressure_force_x": "N/m", "pressure_force_z": "N/m", "drag_force_x": "N/m", "drag_force_z": "N/m",
+    "contact_force_x": "N/m", "contact_force_z": "N/m", "pressure_torque": "N m/m", "drag_torque": "N m/m",
+    "buoyancy_reference": "N/m",
+}
+MOUND_COLOR = (150, 100, 50)
+BAND_COLOR = (255, 60, 200)
 BLOCK_COLOR = (230, 160, 40)
 FIXED_BLOCK_COLOR = (120, 120, 160)
 SUPPORT_COLOR = (110, 90, 70)
@@ -157,6 +169,9 @@ class RerunRecorder(Recorder):
             rec.log(f"solver/{field}", rr.SeriesLines(names=[f"{field} [{units}]"]), static=True)
         if info.blocks:
             self._log_static_blocks(info)
+        for k, polygon in enumerate(info.mound_polygons):
+            outline = np.vstack([polygon, polygon[:1]]).astype(np.float32)
+            rec.log(f"world/mounds/{k}", rr.LineStrips2D([outline], colors=[MOUND_COLOR]), static=True)
 
     def _log_static_blocks(self, info: RunInfo) -> None:
         rec = self._rec
@@ -175,7 +190,7 @@ class RerunRecorder(Recorder):
                 rec.log(f"world/blocks/{spec.name}/particles",
                         rr.Points2D(np.asarray(spec.particle_offsets, np.float32), colors=[color],
                                     radii=0.5 * info.block_spacing), static=True)
-            for quantity, units in BLOCK_QUANTITIES.items():
+            for quantity, units in block_quantities(info).items():
                 rec.log(f"blocks/{quantity}/{spec.name}", rr.SeriesLines(names=[f"{spec.name} [{units}]"]),
                         static=True)
 
@@ -195,8 +210,20 @@ class RerunRecorder(Recorder):
             raise ValueError(f"snapshot position {position.shape} / pressure {pressure.shape} do not match "
                              f"particle_count {info.particle_count}")
         fluid = self._fluid
-        colors = map_scalar_to_rgb(pressure[fluid], 0.0, float(info.pressure_color_max))
-        rec.log("world/fluid", rr.Points2D(position[fluid].astype(np.float32), colors=colors, radii=self._radius))
+        in_mound = np.zeros(len(fluid), dtype=bool) if snap.mound_mask is None else np.asarray(snap.mound_mask)[fluid]
+        scale = float(info.pressure_color_max)
+        water = fluid[~in_mound]
+        colors = map_scalar_to_rgb(pressure[water], 0.0, scale)
+        rec.log("world/fluid", rr.Points2D(position[water].astype(np.float32), colors=colors, radii=self._radius))
+        if info.mound_polygons:
+            mound = fluid[in_mound]
+            tint = (0.5 * map_scalar_to_rgb(pressure[mound], 0.0, scale) + 0.5 * np.array(MOUND_COLOR)).astype(np.uint8)
+            rec.log("world/mound_water", rr.Points2D(position[mound].astype(np.float32), colors=tint,
+                                                     radii=self._radius))
+        if snap.band_mask is not None:
+            band = np.flatnonzero(np.asarray(snap.band_mask))
+            rec.log("world/band", rr.Points2D(position[band].astype(np.float32), colors=[BAND_COLOR],
+                                              radii=0.6 * float(info.particle_spacing)))
         for name, value in snap.probes.items():
             spec = info.probe(name)  # KeyError for an undeclared probe
             value = np.asarray(value, dtype=np.float64).reshape(-1)
@@ -226,6 +253,13 @@ class RerunRecorder(Recorder):
                 translation=[x, z, 0.0], rotation=rr.RotationAxisAngle(axis=[0.0, 0.0, 1.0], radians=angle)))
             values = {"x": x, "z": z, "angle": np.degrees(angle), "speed": speed[index],
                       "contact_force": force[index], "contact_torque": state.contact_torque[index]}
+            if info.coupled:
+                values.update(
+                    pressure_force_x=state.pressure_force[index, 0], pressure_force_z=state.pressure_force[index, 1],
+                    drag_force_x=state.drag_force[index, 0], drag_force_z=state.drag_force[index, 1],
+                    contact_force_x=state.contact_force[index, 0], contact_force_z=state.contact_force[index, 1],
+                    pressure_torque=state.pressure_torque[index], drag_torque=state.drag_torque[index],
+                    buoyancy_reference=state.buoyancy_reference[index])
             for quantity, value in values.items():
                 rec.log(f"blocks/{quantity}/{spec.name}", rr.Scalars([float(value)]))
         points, forces = np.asarray(state.contact_points), np.asarray(state.contact_forces)
@@ -265,6 +299,11 @@ class RerunRecorder(Recorder):
         for field in solver_series(self._info):
             values = np.array([getattr(s, field) for s in steps], dtype=np.float64)
             rec.send_columns(f"solver/{field}", indexes=indexes, columns=rr.Scalars.columns(scalars=values))
+
+
+def block_quantities(info: RunInfo) -> dict[str, str]:
+    """The per-block series of this run: pose and contacts, and the fluid-load parts when blocks are in water."""
+    return {**BLOCK_QUANTITIES, **(COUPLED_BLOCK_QUANTITIES if info.coupled else {})}
 
 
 def solver_series(info: RunInfo) -> dict[str, str]:
@@ -307,7 +346,7 @@ def build_blueprint(info: RunInfo) -> rrb.Blueprint:
     if info.blocks:
         block_views.append(rrb.Tabs(
             *[rrb.TimeSeriesView(name=f"blocks: {quantity} [{units}]", origin=f"/blocks/{quantity}")
-              for quantity, units in BLOCK_QUANTITIES.items()],
+              for quantity, units in block_quantities(info).items()],
             name="blocks", active_tab=0))
     events = [f"/events/{spec.name}" for spec in info.probes if spec.kind == "block_motion"]
     if events:

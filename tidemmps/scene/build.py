@@ -136,14 +136,14 @@ def build_simulation(scene, particles: ParticleSet | None = None) -> Simulation:
     the fluid–block coupling, whose overlap drag joins the MPS body forces.
     """
     check_physics(scene)
-    fluid = blocks = coupling = None
+    fluid = blocks = coupling = mound = None
     shapes = block_shapes(scene)
     if has_fluid(scene):
         from tidemmps.mps.solver import MPSSolver
 
         particles = build_particle_set(scene) if particles is None else particles
-        forces = [mound_drag(scene, particles.count)] if scene.mound else []
-        fluid = MPSSolver(particles, mps_settings(scene), forces)
+        mound = mound_drag(scene, particles.count) if scene.mound else None
+        fluid = MPSSolver(particles, mps_settings(scene), [mound] if mound else [])
     if shapes:
         from tidemmps.dem.solver import DEMSolver
 
@@ -154,7 +154,7 @@ def build_simulation(scene, particles: ParticleSet | None = None) -> Simulation:
 
         coupling = FluidBlockCoupling(fluid, blocks, coupling_settings(scene, shapes))
         fluid.body_forces.append(coupling)
-    return Simulation(fluid, blocks, build_probes(scene, shapes), clock_of(scene), coupling)
+    return Simulation(fluid, blocks, build_probes(scene, shapes), clock_of(scene), coupling, mound)
 
 
 def fluid_height(particles: ParticleSet, spacing: float) -> float:
