@@ -51,3 +51,18 @@ MOMENTUM_CONSERVATION_REL = 1e-9
 # A flat drop of a symmetric block: spin only from round-off in the force sums (parallel atomic adds in changing
 # order), amplified by the rocking mode of the contact springs. Relative to v_impact / (half the block width).
 SYMMETRIC_SPIN_REL = 1e-8
+
+# --- blocks in water, permeable mound (issue 4) ---------------------------------------------------------------
+BUOYANCY_CONSISTENT_REL = 0.02  # issue 4: F_z of a fixed submerged block = ρ g V, consistent mode
+BUOYANCY_PAPER_REL = 0.05  # issue 4: paper mode F_z / ρ g V = (H + r_elb) / H
+# The MPS pressure settles in about 0.3 s after the start from p = 0; forces are averaged from then on.
+SETTLING_TIME = 0.5  # [s]
+FLOATING_DRAFT_REL = 0.05  # issue 4: equilibrium draft within 5 % of the block height
+# Water level convention as in issue 2: the p = 0 line runs through the centres of the surface particles.
+SEEPAGE_HEAD_LOSS_REL = 0.10  # issue 4: head loss through the duct vs the drag law's integral
+# Volume from the mean number density of interior particles; the PPE keeps n within a fraction of a percent of n0.
+POROUS_VOLUME_REL = 0.01
+# A floating block released in settled water: its mechanical energy never exceeds the value at release (up to
+# the pressure noise of the still water, a few percent of the release energy), and it decays.
+ENERGY_GAIN_REL = 0.05
+ENERGY_DECAY_FRACTION = 0.3  # the last 0.3 s hold less than this fraction of the release energy

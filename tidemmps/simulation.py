@@ -78,7 +78,7 @@ class Simulation:
         fluid = self.fluid.step(dt) if self.fluid is not None else None
         if self.coupling is not None:
             self.coupling.transfer()  # band pressure at t + dt on the blocks at t, held over the sub-steps
-        blocks = self.blocks.advance(dt) if self.blocks is not None else None
+        blocks = self.blocks.advance(dt, self.time) if self.blocks is not None else None
         self.time += dt
         if blocks is not None:
             for probe in self.probes:

@@ -93,11 +93,14 @@ class DEMSolver:
         c[None].support_count, c[None].segment_count = f.support_count, f.segment_count
         f.pos.from_numpy(np.array([b.center for b in shapes], dtype))
         f.angle.from_numpy(np.array([b.angle for b in shapes], dtype))
-        f.vel.from_numpy(np.array([(0.0, 0.0) if b.fixed else b.velocity for b in shapes], dtype))
-        f.omega.from_numpy(np.array([0.0 if b.fixed else b.angular_velocity for b in shapes], dtype))
+        held = [b.fixed or b.release_time > 0 for b in shapes]
+        f.vel.from_numpy(np.array([(0.0, 0.0) if h else b.velocity for b, h in zip(shapes, held)], dtype))
+        f.omega.from_numpy(np.array([0.0 if h else b.angular_velocity for b, h in zip(shapes, held)], dtype))
         f.mass.from_numpy(np.array([b.mass for b in shapes], dtype))
         f.inertia.from_numpy(np.array([b.inertia for b in shapes], dtype))
-        f.movable.from_numpy(np.array([0 if b.fixed else 1 for b in shapes], np.int32))
+        f.movable.from_numpy(np.array([0 if b.fixed or b.release_time > 0 else 1 for b in shapes], np.int32))
+        self._pending_release = {k: b.release_time for k, b in enumerate(shapes) if not b.fixed and b.release_time > 0}
+        self._initial_velocity = {k: (b.velocity, b.angular_velocity) for k, b in enumerate(shapes)}
         f.offset.from_numpy(np.concatenate([b.offsets for b in shapes]).astype(dtype))
         owner = np.concatenate([np.full(b.particle_count, i, np.int32) for i, b in enumerate(shapes)]
                                + [np.full(len(supports), -1, np.int32)])
@@ -145,8 +148,22 @@ class DEMSolver:
         self.fields.force_ext.from_numpy(np.asarray(force, dtype).reshape(-1, 2))
         self.fields.torque_ext.from_numpy(np.asarray(torque, dtype).reshape(-1))
 
-    def advance(self, dt: float) -> DEMReport:
+    def release(self, time: float) -> None:
+        """Let go of the blocks whose ``release_time`` has come (they start with their initial velocities)."""
         f = self.fields
+        for k in [k for k, at in self._pending_release.items() if time >= at - 1e-12]:
+            del self._pending_release[k]
+            velocity, omega = self._initial_velocity[k]
+            f.movable[k] = 1
+            f.vel[k] = ti.Vector(list(velocity))
+            f.omega[k] = omega
+            K.rebuild_particles(f)
+
+    def advance(self, dt: float, time: float = 0.0) -> DEMReport:
+        """One outer step of ``dt`` starting at ``time`` [s]."""
+        f = self.fields
+        if self._pending_release:
+            self.release(time)
         self._ensure_candidates(dt)
         K.reset_max_overlap(f)
         h = dt / self.settings.substeps

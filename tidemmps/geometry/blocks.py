@@ -42,6 +42,7 @@ class BlockShape:
     velocity: np.ndarray
     angular_velocity: float
     fixed: bool
+    release_time: float = 0.0  # [s] held in place until then
 
     @property
     def particle_count(self) -> int:
@@ -93,7 +94,7 @@ def whole_spacings(length: float, spacing: float) -> int | None:
 
 def rectangle_shape(name: str, center, width: float, height: float, angle: float, spacing: float, *,
                     density: float, velocity=(0.0, 0.0), angular_velocity: float = 0.0,
-                    fixed: bool = False) -> BlockShape:
+                    fixed: bool = False, release_time: float = 0.0) -> BlockShape:
     """A ``width`` × ``height`` rectangle of particles (sides whole multiples of ``spacing``), centroid at ``center``."""
     nx, nz = whole_spacings(width, spacing), whole_spacings(height, spacing)
     if nx is None or nz is None:
@@ -104,11 +105,11 @@ def rectangle_shape(name: str, center, width: float, height: float, angle: float
     w, h = 0.5 * nx * spacing, 0.5 * nz * spacing
     outline = np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
     return BlockShape(name, offsets, outline, spacing, density, np.asarray(center, float), float(angle),
-                      np.asarray(velocity, float), float(angular_velocity), fixed)
+                      np.asarray(velocity, float), float(angular_velocity), fixed, release_time)
 
 
 def polygon_shape(name: str, points, angle: float, spacing: float, *, density: float, velocity=(0.0, 0.0),
-                  angular_velocity: float = 0.0, fixed: bool = False) -> BlockShape:
+                  angular_velocity: float = 0.0, fixed: bool = False, release_time: float = 0.0) -> BlockShape:
     """Lattice sites (i + ½) d0 from the outline's lower-left corner that lie inside ``points``, rotated by ``angle``
     about their centroid."""
     points = np.asarray(points, float)
@@ -121,7 +122,7 @@ def polygon_shape(name: str, points, angle: float, spacing: float, *, density: f
         raise ValueError(f"block {name!r}: the outline holds no particle at d0 = {spacing:g} m")
     centroid = sites.mean(axis=0)
     return BlockShape(name, sites - centroid, points - centroid, spacing, density, centroid, float(angle),
-                      np.asarray(velocity, float), float(angular_velocity), fixed)
+                      np.asarray(velocity, float), float(angular_velocity), fixed, release_time)
 
 
 def row_shapes(row, spacing: float) -> list[BlockShape]:
@@ -151,7 +152,8 @@ def row_shapes(row, spacing: float) -> list[BlockShape]:
             center = start + along * tangent + across * normal
             shapes_.append(rectangle_shape(
                 f"{row.name}_{layer}_{index}", center, row.width, row.height, angle, spacing,
-                density=row.density, velocity=row.velocity, angular_velocity=row.angular_velocity, fixed=row.fixed))
+                density=row.density, velocity=row.velocity, angular_velocity=row.angular_velocity, fixed=row.fixed,
+                release_time=row.release_time))
     return shapes_
 
 
@@ -175,7 +177,7 @@ def block_spacing(scene) -> float:
 def block_shape(entry, spacing: float) -> list[BlockShape]:
     """The block of one ``[[block]]`` entry, as a one-element list (like :func:`row_shapes`)."""
     common = dict(density=entry.density, velocity=entry.velocity, angular_velocity=entry.angular_velocity,
-                  fixed=entry.fixed)
+                  fixed=entry.fixed, release_time=entry.release_time)
     angle = float(np.radians(entry.angle_deg))
     if entry.kind == "rectangle":
         return [rectangle_shape(entry.name, entry.center, entry.width, entry.height, angle, spacing, **common)]

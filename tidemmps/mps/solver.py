@@ -26,6 +26,7 @@ from tidemmps.particles.cell_list import CellList
 from tidemmps.particles.state import ParticleReorder, ParticleState
 
 SKIN = 0.3  # Verlet skin [l0]: list radius re_l + SKIN·l0; larger means fewer rebuilds but longer loops
+ESCAPE_MARGIN = 0.5  # [l0] beyond the domain edge, where the first wall layer's centres lie
 NEIGHBOR_CAPACITY = 96  # list slots per particle; ~36 are used on the lattice with re_l = 3.1 l0
 
 
@@ -86,8 +87,10 @@ class MPSSolver:
         self.pressure_solver = make_pressure_solver(s.pressure_solver, s.solver_tolerance,
                                                     s.solver_max_iterations, s.jacobi_relaxation)
         self._write_constants()
-        self._lo = ti.Vector([x0, z0])
-        self._hi = ti.Vector([x1, z1])
+        # A particle has escaped when its centre passes the centre line of the first wall layer, half a spacing
+        # beyond the domain edge: closer than that it is only pressed against the wall and pushed back.
+        self._lo = ti.Vector([x0 - ESCAPE_MARGIN * l0, z0 - ESCAPE_MARGIN * l0])
+        self._hi = ti.Vector([x1 + ESCAPE_MARGIN * l0, z1 + ESCAPE_MARGIN * l0])
         self.steps = 0
         self.neighbor_builds = 0
         self._rebuild_neighbors(reorder=True)
@@ -148,6 +151,8 @@ class MPSSolver:
             host = self.state.to_host()
             fluid = host["kind"] == FLUID
             x0, x1, z0, z1 = self.settings.bounds
+            margin = ESCAPE_MARGIN * self.settings.particle_spacing
+            x0, x1, z0, z1 = x0 - margin, x1 + margin, z0 - margin, z1 + margin
             p = host["position"][fluid]
             outside = (p[:, 0] < x0) | (p[:, 0] > x1) | (p[:, 1] < z0) | (p[:, 1] > z1)
             where = p[outside][0]

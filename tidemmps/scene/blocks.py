@@ -49,6 +49,8 @@ class _BlockBody(SceneModel):
     velocity: Point = Field(default_factory=lambda: [0.0, 0.0], description="Initial velocity [u, w] [m/s].")
     angular_velocity: float = Field(0.0, description="Initial angular velocity [rad/s], counter-clockwise.")
     fixed: bool = Field(False, description="Held in place (still feels and exerts contact forces).")
+    release_time: float = Field(
+        0.0, ge=0, description="Held in place until this time [s], e.g. while the water settles; 0 = free from the start.")
 
 
 class BlockRectangle(_BlockBody):

@@ -1,0 +1,177 @@
+"""Blocks in water and the permeable mound (issue 4), through the scene loader, against analytic results.
+
+Buoyancy of fixed submerged blocks in both coupling modes, floating and sinking blocks, the energy of a floating
+block, seepage through a mound-filled duct against the drag law, a dam break through a permeable layer and a dam
+break pushing a free block.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from tests import tolerances as tol
+from tests.conftest import build_scene, load_named_scene, run_in_memory
+
+L0 = 0.01
+SIZES = [(0.08, 0.04), (0.12, 0.06), (0.06, 0.04)]  # (width, height) [m]: 8 x 4, 12 x 6, 6 x 4 particles
+
+
+def submerged_blocks_scene(band_width):
+    blocks = [{"kind": "rectangle", "name": f"b{k}", "center": [0.15 + 0.2 * k, 0.14], "width": w, "height": h,
+               "fixed": True} for k, (w, h) in enumerate(SIZES)]
+    return build_scene(
+        domain={"x_min": 0.0, "x_max": 0.7, "z_min": 0.0, "z_max": 0.4}, time={"stop": 1.0, "dt": 1e-3},
+        mps={"particle_spacing": L0}, coupling={"band_width": band_width},
+        fluid=[{"kind": "box", "x_min": 0.0, "x_max": 0.7, "z_min": 0.0, "z_max": 0.28}],
+        wall=[{"kind": "polyline", "points": [[0.0, 0.4], [0.0, 0.0], [0.7, 0.0], [0.7, 0.4]]}], block=blocks)
+
+
+@pytest.fixture(scope="module", params=[4.0, 2.0], ids=["r_elb=4l0", "r_elb=2l0"])
+def submerged(request):
+    """Time-mean vertical band forces (paper, consistent) of three fixed blocks after the water settled."""
+    from tidemmps.scene.build import build_simulation
+
+    scene = submerged_blocks_scene(request.param)
+    simulation = build_simulation(scene)
+    paper, consistent = [], []
+    while simulation.time < scene.time.stop - 1e-9:
+        simulation.step()
+        if simulation.time > tol.SETTLING_TIME:
+            forces = simulation.coupling.band_forces()
+            paper.append(forces["paper"][:, 1])
+            consistent.append(forces["consistent"][:, 1])
+    buoyancy = np.array([scene.physics.density * scene.physics.gravity * w * h for w, h in SIZES])
+    return request.param, np.mean(paper, axis=0) / buoyancy, np.mean(consistent, axis=0) / buoyancy
+
+
+def test_consistent_mode_gives_the_buoyancy_of_a_fixed_submerged_block(submerged):
+    _, _, ratio = submerged
+    assert np.abs(ratio - 1.0).max() < tol.BUOYANCY_CONSISTENT_REL, ratio
+
+
+def test_paper_mode_overestimates_buoyancy_by_the_band_width(submerged):
+    band, ratio, _ = submerged
+    expected = np.array([(h + band * L0) / h for _, h in SIZES])  # physics.md §7.1: F_z / ρgV = (H + r_elb) / H
+    assert np.abs(ratio / expected - 1.0).max() < tol.BUOYANCY_PAPER_REL, (ratio, expected)
+    if band == 4.0:  # the paper's alpha_b = 0.5 restores buoyancy for blocks 4 d0 thick
+        assert abs(0.5 * ratio[0] - 1.0) < tol.BUOYANCY_PAPER_REL
+
+
+@pytest.fixture(scope="module")
+def still_water():
+    scene = load_named_scene("block_in_still_water")
+    return scene, *run_in_memory(scene)
+
+
+def water_level_beside(frame, shape_index, recorder, spacing):
+    """The p = 0 line next to a block: the highest fluid particle centre within 4 l0 outside either side."""
+    spec = recorder.info.blocks[shape_index]
+    x_c = frame.blocks.position[shape_index, 0]
+    half = 0.5 * np.ptp(spec.outline[:, 0])
+    x = frame.position[:, 0]
+    beside = (np.abs(x - x_c) > half + spacing) & (np.abs(x - x_c) < half + 4 * spacing)
+    return frame.position[beside, 1].max()
+
+
+def test_light_block_floats_at_its_equilibrium_draft(still_water):
+    scene, simulation, recorder = still_water
+    index = [b.name for b in recorder.info.blocks].index("floating")
+    spec = recorder.info.blocks[index]
+    height = np.ptp(spec.outline[:, 1])
+    expected = spec.density / scene.physics.density * height
+    drafts = []
+    for frame in recorder.frames:
+        if frame.time > scene.time.stop - 0.5:
+            bottom = (frame.blocks.position[index] + spec.outline @ rotation(frame.blocks.angle[index]).T)[:, 1].min()
+            drafts.append(water_level_beside(frame, index, recorder, L0) - bottom)
+    assert abs(np.mean(drafts) - expected) < tol.FLOATING_DRAFT_REL * height, (np.mean(drafts), expected)
+
+
+def rotation(angle):
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
+def test_dense_block_sinks_and_rests_on_the_floor(still_water):
+    _, simulation, recorder = still_water
+    index = [b.name for b in recorder.info.blocks].index("sinker")
+    last = recorder.frames[-1].blocks
+    assert np.linalg.norm(last.velocity[index]) < 1e-3
+    spec = recorder.info.blocks[index]
+    lowest = (last.position[index] + spec.particle_offsets @ rotation(last.angle[index]).T)[:, 1].min()
+    assert 0.0 < lowest < 0.5 * L0  # its lowest particles touch the floor (centres d0/2 up, less the overlap)
+    assert last.contact_force[index, 1] > 0.0  # carried by the floor
+
+
+def test_floating_block_released_off_equilibrium_never_gains_energy():
+    scene = load_named_scene("block_in_still_water", ["block[2].fixed=true", "time.stop=1.8"])
+    _, recorder = run_in_memory(scene)
+    spec = next(b for b in recorder.info.blocks if b.name == "floating")
+    t, position = recorder.block_series("floating", "position")
+    _, velocity = recorder.block_series("floating", "velocity")
+    _, spin = recorder.block_series("floating", "angular_velocity")
+    release = scene.block[1].release_time
+    after = t >= release
+    z_eq = position[t > t[-1] - 0.3, 1].mean()
+    stiffness = scene.physics.density * scene.physics.gravity * np.ptp(spec.outline[:, 0])  # ρ g W per unit width
+    energy = (0.5 * spec.mass * (velocity**2).sum(axis=1) + 0.5 * spec.inertia * spin**2
+              + 0.5 * stiffness * (position[:, 1] - z_eq) ** 2)[after]
+    assert energy[0] > 0.0
+    assert energy.max() <= (1.0 + tol.ENERGY_GAIN_REL) * energy[0], energy.max() / energy[0]
+    assert energy[t[after] > t[-1] - 0.3].mean() < tol.ENERGY_DECAY_FRACTION * energy[0]
+
+
+def test_seepage_through_a_permeable_duct_matches_the_drag_law():
+    scene = load_named_scene("porous_channel")
+    _, recorder = run_in_memory(scene)
+    t, left = recorder.probe_series("level_left")
+    _, right = recorder.probe_series("level_right")
+    _, velocity = recorder.probe_series("duct_velocity")
+    mound = scene.mound[0]
+    k = 0.5 * mound.drag_coefficient * (1 - mound.porosity) / mound.porosity / L0
+    length = np.ptp([p[0] for p in mound.points])
+    quasi_steady = t > 0.3
+    u = velocity[quasi_steady, 0]
+    head_loss = (left[quasi_steady, 0] - right[quasi_steady, 0]).mean()
+    predicted = (k * length * np.abs(u) * u).mean() / scene.physics.gravity  # ∫ K|u|u dx / g along the duct
+    assert head_loss > 0.1 and u.mean() > 0.05  # a real flow under a real head
+    assert abs(predicted / head_loss - 1.0) < tol.SEEPAGE_HEAD_LOSS_REL, (predicted, head_loss)
+
+
+def test_dam_break_flows_through_the_permeable_layer_and_keeps_its_volume():
+    from tidemmps.mps.operators import SURFACE
+    from tidemmps.scene.build import build_simulation
+
+    scene = load_named_scene("porous_dam_break", ["time.stop=1.0"])
+    simulation = build_simulation(scene)
+    fluid = simulation.fluid
+    n0 = fluid.const_n.n0
+    inside_counts, densities = [], []
+    while simulation.time < scene.time.stop - 1e-9:
+        simulation.step()
+        if simulation.step_count % 20 == 0:
+            kind, flag = fluid.state.kind.to_numpy(), fluid.fields.flag.to_numpy()
+            interior = (kind == 0) & (flag != SURFACE)
+            densities.append(fluid.fields.number_density.to_numpy()[interior].mean())
+            inside_counts.append(simulation.mound.inside_mask().sum())
+    volume = n0 / np.array(densities)  # volume relative to the initial lattice, from the mean number density
+    assert np.abs(volume - 1.0).max() < tol.POROUS_VOLUME_REL, (volume.min(), volume.max())
+    host = fluid.state.to_host()
+    water = host["position"][host["kind"] == 0]
+    mound_end = max(p[0] for p in scene.mound[0].points)
+    assert (water[:, 0] > mound_end).sum() > 50  # water came out on the far side of the mound
+    assert max(inside_counts) > min(inside_counts)  # and the mound took water in on the way
+    assert simulation.mound is not None and np.isfinite(host["velocity"]).all()
+
+
+def test_dam_break_pushes_a_free_block_downstream_and_stays_stable():
+    scene = load_named_scene("dam_break_block")
+    simulation, recorder = run_in_memory(scene)
+    t, position = recorder.block_series("block", "position")
+    assert position[-1, 0] - position[0, 0] > 0.08  # moved downstream by more than its own width
+    assert np.isfinite(position).all()
+    host = simulation.fluid.state.to_host()
+    assert np.isfinite(host["position"]).all() and np.isfinite(host["pressure"]).all()
+    assert [e.block for e in recorder.events()] == ["block"]
+    assert simulation.time == pytest.approx(scene.time.stop)
