@@ -7,7 +7,8 @@
    p = 0 by the in-kernel CG, by ``scipy.sparse.linalg.cg`` with the same Jacobi preconditioner
    (``OPENBLAS_NUM_THREADS=1``), and by a direct sparse LU (``scipy.sparse.linalg.spsolve``); best of 3.
 3. DEM: one outer step of beds of 10, 100, 1000 blocks (``bench_dem.py``), with its ratio to the MPS step of the
-   finest dam break measured in the same run.
+   finest dam break measured in the same run; and the water–block coupling (overlap drag + band force) for 10 and
+   100 fixed blocks in a still tank, as a fraction of the whole coupled step.
 """
 
 from __future__ import annotations
@@ -157,7 +158,21 @@ def run_bench(out_dir: Path, resolutions: list[int], steps: int, threads: int = 
         if baseline is None:
             baseline, _ = bench_resolution(finest, max(10, steps // 3))
         written += _run_dem(out_dir, block_counts, steps, baseline)
+        written += _run_coupling(out_dir, [n for n in block_counts if n <= 100], steps)
     return written
+
+
+def _run_coupling(out_dir: Path, block_counts, steps: int) -> list[Path]:
+    from tidemmps.bench_dem import bench_coupling
+
+    rows = []
+    for count in block_counts:
+        row = bench_coupling(count, steps)
+        rows.append(row)
+        print(f"coupling, {count} blocks in water ({row['particles']} MPS particles): {row['ms_per_step']:.1f} ms "
+              f"per step, of which the coupling (drag + band force) {row['coupling_ms_per_step']:.2f} ms = "
+              f"{100 * row['coupling_fraction_of_step']:.1f} %", flush=True)
+    return [_write_csv(out_dir / "bench_coupling.csv", rows)] if rows else []
 
 
 def _run_dem(out_dir: Path, block_counts, steps: int, baseline: dict) -> list[Path]:

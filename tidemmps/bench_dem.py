@@ -47,3 +47,41 @@ def bench_blocks(block_count: int, steps: int) -> dict:
             "ms_per_outer_step": 1e3 * wall / steps,
             "us_per_particle_substep": 1e6 * wall / (steps * sim.blocks.settings.substeps * fields.particle_count),
             "candidate_list_builds": sim.blocks.neighbor_builds}
+
+
+def blocks_in_water_scene(block_count: int):
+    """A still-water tank with ``block_count`` fixed 8 × 4 blocks in rows, l0 = d0 = 1 cm (coupling cost)."""
+    per_row = 10 if block_count >= 10 else block_count
+    rows = -(-block_count // per_row)
+    width = per_row * 0.12 + 0.04
+    depth = 0.06 + rows * 0.08 + 0.06
+    blocks = [{"kind": "rectangle", "name": f"b{k}", "center": [0.08 + 0.12 * (k % per_row), 0.08 + 0.08 * (k // per_row)],
+               "width": BLOCK_WIDTH, "height": BLOCK_HEIGHT, "fixed": True} for k in range(block_count)]
+    return scene_from_dict({
+        "name": f"bench_coupling_{block_count}",
+        "domain": {"x_min": 0.0, "x_max": width, "z_min": 0.0, "z_max": depth + 0.05},
+        "time": {"stop": 10.0, "dt": 1e-3}, "mps": {"particle_spacing": SPACING},
+        "fluid": [{"kind": "box", "x_min": 0.0, "x_max": width, "z_min": 0.0, "z_max": depth}],
+        "wall": [{"kind": "polyline", "points": [[0.0, depth + 0.05], [0.0, 0.0], [width, 0.0], [width, depth + 0.05]]}],
+        "block": blocks,
+    }, "<bench>")
+
+
+def bench_coupling(block_count: int, steps: int) -> dict:
+    """Time per MPS step of the whole coupled step and of its coupling parts (overlap drag + band force)."""
+    sim = build_simulation(blocks_in_water_scene(block_count))
+    for _ in range(WARMUP_STEPS):
+        sim.step()
+    coupling, fluid = sim.coupling, sim.fluid
+    start = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+    wall = time.perf_counter() - start
+    start = time.perf_counter()
+    for _ in range(steps):
+        coupling.apply(fluid.state, fluid.neighbors, 0.0)  # dt = 0: the drag changes nothing, costs the same
+        coupling.transfer()
+    coupling_wall = time.perf_counter() - start
+    return {"blocks": block_count, "fluid_particles": fluid.counts()["fluid"], "particles": fluid.state.count,
+            "steps": steps, "ms_per_step": 1e3 * wall / steps, "coupling_ms_per_step": 1e3 * coupling_wall / steps,
+            "coupling_fraction_of_step": coupling_wall / wall}

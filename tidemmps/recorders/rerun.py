@@ -76,6 +76,10 @@ COUPLED_BLOCK_QUANTITIES: dict[str, str] = {
     "contact_force_x": "N/m", "contact_force_z": "N/m", "pressure_torque": "N m/m", "drag_torque": "N m/m",
     "buoyancy_reference": "N/m",
 }
+# Draw order (rerun: higher on top; points default to 30): block outlines, mound outlines and contact arrows over
+# the water, the highlighted band particles over the other water particles.
+DRAW_ON_TOP = 50.0
+DRAW_BAND = 40.0
 MOUND_COLOR = (150, 100, 50)
 BAND_COLOR = (255, 60, 200)
 BLOCK_COLOR = (230, 160, 40)
@@ -171,7 +175,8 @@ class RerunRecorder(Recorder):
             self._log_static_blocks(info)
         for k, polygon in enumerate(info.mound_polygons):
             outline = np.vstack([polygon, polygon[:1]]).astype(np.float32)
-            rec.log(f"world/mounds/{k}", rr.LineStrips2D([outline], colors=[MOUND_COLOR]), static=True)
+            rec.log(f"world/mounds/{k}", rr.LineStrips2D([outline], colors=[MOUND_COLOR], draw_order=DRAW_ON_TOP),
+                    static=True)
 
     def _log_static_blocks(self, info: RunInfo) -> None:
         rec = self._rec
@@ -185,7 +190,9 @@ class RerunRecorder(Recorder):
         for spec in info.blocks:
             outline = np.vstack([spec.outline, spec.outline[:1]]).astype(np.float32)
             color = FIXED_BLOCK_COLOR if spec.fixed else BLOCK_COLOR
-            rec.log(f"world/blocks/{spec.name}/outline", rr.LineStrips2D([outline], colors=[color]), static=True)
+            rec.log(f"world/blocks/{spec.name}/outline",
+                    rr.LineStrips2D([outline], colors=[color], radii=0.15 * info.block_spacing,
+                                    draw_order=DRAW_ON_TOP), static=True)
             if info.block_particles:
                 rec.log(f"world/blocks/{spec.name}/particles",
                         rr.Points2D(np.asarray(spec.particle_offsets, np.float32), colors=[color],
@@ -223,7 +230,7 @@ class RerunRecorder(Recorder):
         if snap.band_mask is not None:
             band = np.flatnonzero(np.asarray(snap.band_mask))
             rec.log("world/band", rr.Points2D(position[band].astype(np.float32), colors=[BAND_COLOR],
-                                              radii=0.6 * float(info.particle_spacing)))
+                                              radii=0.6 * float(info.particle_spacing), draw_order=DRAW_BAND))
         for name, value in snap.probes.items():
             spec = info.probe(name)  # KeyError for an undeclared probe
             value = np.asarray(value, dtype=np.float64).reshape(-1)
@@ -268,7 +275,7 @@ class RerunRecorder(Recorder):
             rec.log("world/contacts", rr.Arrows2D(
                 origins=points[strongest].astype(np.float32),
                 vectors=(forces[strongest] * info.contact_force_scale).astype(np.float32),
-                colors=[CONTACT_COLOR], radii=0.1 * info.block_spacing))
+                colors=[CONTACT_COLOR], radii=0.1 * info.block_spacing, draw_order=DRAW_ON_TOP + 1))
         else:
             rec.log("world/contacts", rr.Clear(recursive=False))
 

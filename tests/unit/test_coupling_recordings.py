@@ -1,0 +1,77 @@
+"""Blocks in water and mounds end to end through the command line: fluid-load series in HDF5 and rerun, band
+and mound particles in the recording, `tidemmps calibrate`."""
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from tests.conftest import REPO
+from tests.unit.test_cli_and_recordings import tidemmps
+
+BLOCK_DAM_BREAK = REPO / "scenes" / "dam_break_block.toml"
+POROUS = REPO / "scenes" / "porous_dam_break.toml"
+STILL = REPO / "scenes" / "block_in_still_water.toml"
+
+
+@pytest.fixture(scope="module")
+def block_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dam_break_block")
+    result = tidemmps("run", BLOCK_DAM_BREAK, "--set", "time.stop=0.05", "--out", out, "--threads", "2", "--quiet")
+    assert result.returncode == 0, result.stderr
+    return out
+
+
+def test_hdf5_splits_the_fluid_load_into_its_parts(block_run):
+    with h5py.File(block_run / "run.h5", "r") as f:
+        block = f["blocks/block"]
+        frames = f["blocks/time"].shape[0]
+        for name, units in (("pressure_force", "N/m"), ("pressure_torque", "N m/m"), ("drag_force", "N/m"),
+                            ("drag_torque", "N m/m"), ("buoyancy_reference", "N/m")):
+            assert block[name].shape[0] == frames and block[name].attrs["units"] == units, name
+        assert f["blocks"].attrs["alpha_b"] == 1.0  # consistent mode
+        # resting on the floor under still water (the front has not arrived yet): the held load is the buoyancy
+        buoyancy = block["buoyancy_reference"][-1]
+        assert buoyancy == pytest.approx(1000 * 9.81 * 0.08 * 0.04, rel=1e-9) or buoyancy == 0.0
+        np.testing.assert_allclose(block["external_force"][-1], block["pressure_force"][-1] + block["drag_force"][-1])
+
+
+def test_rerun_shows_band_particles_and_fluid_load_series(block_run):
+    from rerun.chunk import RrdReader
+
+    paths = set(RrdReader(block_run / "run.rrd").store().schema().entity_paths())
+    for entity in ("/world/band", "/world/fluid", "/world/blocks/block", "/blocks/pressure_force_z/block",
+                   "/blocks/drag_force_x/block", "/blocks/buoyancy_reference/block", "/blocks/contact_force_z/block"):
+        assert entity in paths, entity
+
+
+def test_mound_water_has_its_own_entity(tmp_path):
+    out = tmp_path / "porous"
+    result = tidemmps("run", POROUS, "--set", "time.stop=0.02", "--out", out, "--threads", "2", "--quiet")
+    assert result.returncode == 0, result.stderr
+    from rerun.chunk import RrdReader
+
+    paths = set(RrdReader(out / "run.rrd").store().schema().entity_paths())
+    assert {"/world/mound_water", "/world/mounds/0", "/world/fluid"} <= paths
+    summary = json.loads((out / "run.json").read_text())
+    assert summary["status"] == "completed"
+
+
+def test_calibrate_reports_both_modes_and_the_alpha_b_that_restores_buoyancy(tmp_path):
+    table = tmp_path / "calibration.json"
+    result = tidemmps("calibrate", STILL, "--time", "0.6", "--out", table, "--threads", "2")
+    assert result.returncode == 0, result.stderr
+    assert "alpha_b" in result.stdout and "submerged" in result.stdout
+    rows = {row["block"]: row for row in json.loads(table.read_text())}
+    assert set(rows) == {"submerged", "floating", "sinker"}
+    submerged = rows["submerged"]  # 4 d0 thick, r_elb = 4 l0: the paper's alpha_b = 0.5
+    assert submerged["buoyancy_reference_N_per_m"] == pytest.approx(1000 * 9.81 * 0.08 * 0.04)
+    assert submerged["paper_alpha_b"] == pytest.approx(0.5, rel=0.1)
+    assert submerged["consistent_alpha_b"] == pytest.approx(1.0, rel=0.05)
+
+
+def test_calibrate_refuses_a_scene_without_water(tmp_path):
+    result = tidemmps("calibrate", REPO / "scenes" / "block_drop.toml")
+    assert result.returncode == 2 and "block_drop.toml" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
