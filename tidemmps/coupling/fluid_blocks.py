@@ -34,7 +34,7 @@ from tidemmps import runtime
 from tidemmps.mps.porous import drag_factor
 from tidemmps.runtime import real_dtype
 
-FLUID = 0
+from tidemmps.geometry.lattice import FLUID  # noqa: E402  (one definition of the kind codes)
 
 
 @dataclass(frozen=True)
