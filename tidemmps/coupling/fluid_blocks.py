@@ -31,10 +31,9 @@ import numpy as np
 import taichi as ti
 
 from tidemmps import runtime
+from tidemmps.geometry.lattice import FLUID
 from tidemmps.mps.porous import drag_factor
 from tidemmps.runtime import real_dtype
-
-from tidemmps.geometry.lattice import FLUID  # noqa: E402  (one definition of the kind codes)
 
 
 @dataclass(frozen=True)
@@ -197,9 +196,8 @@ def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.templa
             nearest, best = -1, reach * reach
             ci = cells.cell_coords(xi)
             for dx, dz in ti.ndrange((-1, 2), (-1, 2)):
-                cx, cz = ci[0] + dx, ci[1] + dz
-                if 0 <= cx < cells.nx and 0 <= cz < cells.nz:
-                    c = cx * cells.nz + cz
+                c = cells.neighbor_cell(ci, dx, dz)
+                if c >= 0:
                     for slot in range(cells.cell_start[c], cells.cell_start[c + 1]):
                         k = cells.sorted[slot]
                         if k < d.particle_count:

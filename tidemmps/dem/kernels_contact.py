@@ -41,9 +41,8 @@ def gather_candidates(f: ti.template(), cells: ti.template(), radius: float) -> 
         ck = cells.cell_coords(xk)
         count = 0
         for dx, dz in ti.ndrange((-1, 2), (-1, 2)):
-            cx, cz = ck[0] + dx, ck[1] + dz
-            if 0 <= cx < cells.nx and 0 <= cz < cells.nz:
-                c = cx * cells.nz + cz
+            c = cells.neighbor_cell(ck, dx, dz)
+            if c >= 0:
                 for s in range(cells.cell_start[c], cells.cell_start[c + 1]):
                     j = cells.sorted[s]
                     d = f.x[j] - xk

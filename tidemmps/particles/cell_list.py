@@ -38,6 +38,15 @@ class CellList:
         c = ti.cast(ti.floor((x - self.lower) / self.cell_size), ti.i32)
         return ti.Vector([ti.math.clamp(c[0], 0, self.nx - 1), ti.math.clamp(c[1], 0, self.nz - 1)])
 
+    @ti.func
+    def neighbor_cell(self, cc, dx, dz) -> ti.i32:
+        """Index of the cell at offset (dx, dz) from cell coordinates ``cc``, or -1 outside the grid."""
+        c = -1
+        cx, cz = cc[0] + dx, cc[1] + dz
+        if 0 <= cx < self.nx and 0 <= cz < self.nz:
+            c = cx * self.nz + cz
+        return c
+
     @ti.kernel
     def _count(self, x: ti.template(), n: ti.i32):
         for c in self.cell_count:
@@ -75,9 +84,8 @@ class CellList:
             ci = self.cell_coords(xi)
             count = 0
             for dx, dz in ti.ndrange((-1, 2), (-1, 2)):
-                cx, cz = ci[0] + dx, ci[1] + dz
-                if 0 <= cx < self.nx and 0 <= cz < self.nz:
-                    c = cx * self.nz + cz
+                c = self.neighbor_cell(ci, dx, dz)
+                if c >= 0:
                     for s in range(self.cell_start[c], self.cell_start[c + 1]):
                         j = self.sorted[s]
                         d = x[j] - xi
