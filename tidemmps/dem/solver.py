@@ -6,8 +6,8 @@
                       → V, ω, r_G, θ by symplectic Euler → particles rebuilt from the poses
                   check the blocks' health (NaN, speed, overlap)
 
-External forces on the blocks (the fluid's, in a coupled scene) are held constant over the sub-steps
-(``set_external``). Candidate partners come from a Verlet list of radius d0 (1 + SKIN), rebuilt whenever a
+External forces on the blocks (the fluid's, written into ``fields.force_ext`` by the coupling) are held
+constant over the sub-steps. Candidate partners come from a Verlet list of radius d0 (1 + SKIN), rebuilt whenever a
 particle could otherwise move more than SKIN d0 / 2 before the next check.
 """
 
@@ -142,12 +142,6 @@ class DEMSolver:
             self._rebuild_candidates()
 
     # --- the algorithm ------------------------------------------------------------------------------------
-    def set_external(self, force: np.ndarray, torque: np.ndarray) -> None:
-        """Hold ``force`` [B, 2] [N/m] and ``torque`` [B] [N m/m] on the blocks until changed."""
-        dtype = real_dtype()
-        self.fields.force_ext.from_numpy(np.asarray(force, dtype).reshape(-1, 2))
-        self.fields.torque_ext.from_numpy(np.asarray(torque, dtype).reshape(-1))
-
     def release(self, time: float) -> None:
         """Let go of the blocks whose ``release_time`` has come (they start with their initial velocities)."""
         f = self.fields

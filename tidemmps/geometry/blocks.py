@@ -65,11 +65,6 @@ class BlockShape:
         return float(self.particle_mass * np.sum(q2 + self.spacing**2 / 6.0))
 
     @property
-    def area(self) -> float:
-        """Area of the particle cells [m²]."""
-        return self.particle_count * self.spacing**2
-
-    @property
     def bounding_radius(self) -> float:
         """Largest centroid-to-particle distance plus d0/2 [m]."""
         return float(np.max(np.linalg.norm(self.offsets, axis=1)) + 0.5 * self.spacing)
