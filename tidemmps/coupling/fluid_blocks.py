@@ -189,6 +189,7 @@ def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.templa
     for b in range(cp.block_count):
         cp.drag_force[b] = ti.Vector([0.0, 0.0])
         cp.drag_torque[b] = 0.0
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)  # per-block sums in a fixed order: reproducible runs
     for i in range(state.count):
         cp.dv[i] = ti.Vector([0.0, 0.0])
         if state.kind[i] == FLUID:
@@ -248,6 +249,7 @@ def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.temp
     for face in range(cp.face_a.shape[0]):
         cp.face_count[face] = 0
         cp.face_sums[face] = ti.Vector([0.0, 0.0, 0.0, 0.0])
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)  # per-face sums in a fixed order: reproducible runs
     for i in range(state.count):
         cp.highlight[i] = 0
         if state.kind[i] == FLUID:
