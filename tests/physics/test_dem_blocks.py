@@ -108,10 +108,12 @@ def test_dropped_block_never_rebounds_faster_than_it_hits():
     assert spin < tol.SYMMETRIC_SPIN_REL  # a flat, symmetric impact gives no spin
 
 
-@pytest.mark.parametrize("damping", [0.1, 0.3])
-def test_restitution_with_lowered_damping_matches_the_contact_law(damping):
-    # Stiffer springs (alpha_kn = 1) keep the impact overlap small at these low dampings.
-    scene, shape, down, up, spin, fall = drop(f"dem.alpha_cn={damping}", "dem.alpha_kn=1.0")
+@pytest.mark.parametrize("damping, normal_spring", [(0.1, "geometric"), (0.3, "geometric"), (0.3, "incremental")])
+def test_restitution_with_lowered_damping_matches_the_contact_law(damping, normal_spring):
+    # Stiffer springs (alpha_kn = 1) keep the impact overlap small at these low dampings. The incremental normal
+    # spring (eq. 7) accumulates the same overlap from the first contact on, so the same law predicts it.
+    scene, shape, down, up, spin, fall = drop(f"dem.alpha_cn={damping}", "dem.alpha_kn=1.0",
+                                              f"dem.normal_spring={normal_spring}")
     bottom_row = int(round((shape.outline[:, 0].max() - shape.outline[:, 0].min()) / D0))
     predicted = flat_impact_restitution(contact_law(scene), shape.particle_mass, shape.mass, bottom_row,
                                         math.sqrt(2 * scene.physics.gravity * fall), scene.physics.gravity)
