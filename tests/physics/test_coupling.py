@@ -92,7 +92,9 @@ def water_level_beside(frame, shape_index, recorder, spacing):
 
 
 @pytest.mark.xfail(strict=True, reason="known defect, measured: over t = 2-2.5 s the 500 kg/m3 block floats with a "
-                   "draft of 24.5 mm against 20.0 mm from the p = 0 line beside it (11 % of its height; 5 % asked)")
+                   "draft of 24.5 mm against 20.0 mm below the water beside it (11 % of its height; 5 % asked). "
+                   "With coupling.drag_reaction = false it floats at 19.6 mm: the reaction of the overlap drag of "
+                   "water passing down through its emerged, porous part pushes it down (docs/coupling.md)")
 def test_light_block_floats_at_its_equilibrium_draft(still_water):
     scene, simulation, recorder = still_water
     index = [b.name for b in recorder.info.blocks].index("floating")
