@@ -99,6 +99,13 @@ def cmd_check(args) -> int:
         _print_fluid(info)
     if info["blocks"]:
         _print_blocks(info["blocks"])
+    for mound in info["mounds"]:
+        print(f"  mound {mound['name'] or '(unnamed)'}: porosity {mound['porosity']:g}, drag constant K = "
+              f"{mound['drag_constant_per_m']:.4g} 1/m")
+    c = info["coupling"]
+    if c:
+        print(f"  coupling: {c['mode']} mode, alpha_b = {c['alpha_b']:g}, band {c['band_width_m']:.4g} m, overlap "
+              f"drag K_b = {c['drag_constant_per_m']:.4g} 1/m, drag reaction {'on' if c['drag_reaction'] else 'off'}")
     return 0
 
 

@@ -75,3 +75,11 @@ def test_calibrate_refuses_a_scene_without_water(tmp_path):
     result = tidemmps("calibrate", REPO / "scenes" / "block_drop.toml")
     assert result.returncode == 2 and "block_drop.toml" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_check_describes_the_coupling_and_the_mound():
+    result = tidemmps("check", BLOCK_DAM_BREAK)
+    assert result.returncode == 0, result.stderr
+    assert "coupling: consistent mode, alpha_b = 1" in result.stdout and "K_b = 200 1/m" in result.stdout
+    result = tidemmps("check", POROUS)
+    assert result.returncode == 0 and "drag constant K = 300 1/m" in result.stdout  # ½·4·1.5/0.01

@@ -191,8 +191,19 @@ def describe(scene, particles: ParticleSet | None = None) -> dict:
         "courant_at_dt_max": speed * clock.dt_max / l0, "courant_at_dt": speed * dt / l0,
         "viscous_number_at_dt": scene.physics.viscosity * dt / l0**2,
         "pressure_solver": m.pressure_solver, "solver_tolerance": m.solver_tolerance,
-        "fluid": has_fluid(scene), "blocks": describe_blocks(scene),
+        "fluid": has_fluid(scene), "blocks": describe_blocks(scene), "coupling": describe_coupling(scene),
+        "mounds": [{"name": m.name, "drag_constant_per_m": 0.5 * m.drag_coefficient * (1 - m.porosity) / m.porosity / l0,
+                    "porosity": m.porosity} for m in scene.mound],
     }
+
+
+def describe_coupling(scene) -> dict | None:
+    """Mode, α_b, band width, overlap-drag constant and drag reaction; ``None`` unless water and blocks meet."""
+    if not (has_fluid(scene) and has_blocks(scene)):
+        return None
+    c = coupling_settings(scene, block_shapes(scene))
+    return {"mode": c.mode, "alpha_b": c.alpha_b, "band_width_m": c.band_width, "drag_constant_per_m": c.drag_constant,
+            "drag_reaction": c.drag_reaction}
 
 
 def describe_blocks(scene) -> dict | None:
