@@ -77,9 +77,10 @@ def bench_coupling(block_count: int, steps: int) -> dict:
     for _ in range(steps):
         sim.step()
     wall = time.perf_counter() - start
+    dt = sim.clock.dt(sim.max_speed)
     start = time.perf_counter()
-    for _ in range(steps):
-        coupling.apply(fluid.state, fluid.neighbors, 0.0)  # dt = 0: the drag changes nothing, costs the same
+    for _ in range(steps):  # the coupling's two kernels again on the last state (still water: nothing moves)
+        coupling.apply(fluid.state, fluid.neighbors, dt)
         coupling.transfer()
     coupling_wall = time.perf_counter() - start
     return {"blocks": block_count, "fluid_particles": fluid.counts()["fluid"], "particles": fluid.state.count,

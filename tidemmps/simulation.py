@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tidemmps.diagnostics.probes import Probe, ProbeReading
+from tidemmps.geometry.lattice import FLUID
 from tidemmps.recorders.base import BlockState, Recorder, Snapshot, StepStats
 
 
@@ -123,7 +124,7 @@ class Simulation:
             from tidemmps.coupling.fluid_blocks import buoyancy_reference
 
             s = self.coupling.settings
-            water = host["position"][host["kind"] == 0]
+            water = host["position"][host["kind"] == FLUID]
             loads = self.coupling.frame()
             loads["buoyancy_reference"] = buoyancy_reference(self.blocks.shapes, frame["position"], frame["angle"],
                                                              water, s.fluid_spacing, s.density * s.gravity)

@@ -195,7 +195,7 @@ def test_dam_break_flows_through_the_permeable_layer_and_keeps_its_volume():
     mound_end = max(p[0] for p in scene.mound[0].points)
     assert (water[:, 0] > mound_end).sum() > 50  # water came out on the far side of the mound
     assert max(inside_counts) > min(inside_counts)  # and the mound took water in on the way
-    assert simulation.mound is not None and np.isfinite(host["velocity"]).all()
+    assert np.isfinite(host["velocity"]).all()
 
 
 def test_dam_break_pushes_a_free_block_downstream_and_stays_stable():

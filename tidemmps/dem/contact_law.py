@@ -32,7 +32,8 @@ class ContactLaw:
     normal_spring: str = "geometric"
 
     def constants(self, mass: float) -> tuple[float, float, float, float]:
-        """(k_n [N/m²... per unit width], η_n, k_s, η_s) for a contact whose particle mass is ``mass`` [kg/m]."""
+        """(k_n, η_n, k_s, η_s) for a contact whose particle mass is ``mass`` [kg/m]; per unit width, k in N/m²
+        (force per metre of width per metre of overlap) and η in N s/m²."""
         t = self.reference_dt
         return (self.alpha_kn * mass / t**2, self.alpha_cn * mass / t,
                 self.alpha_ks * mass / t**2, self.alpha_cs * mass / t)

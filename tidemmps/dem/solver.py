@@ -100,7 +100,6 @@ class DEMSolver:
         f.inertia.from_numpy(np.array([b.inertia for b in shapes], dtype))
         f.movable.from_numpy(np.array([0 if b.fixed or b.release_time > 0 else 1 for b in shapes], np.int32))
         self._pending_release = {k: b.release_time for k, b in enumerate(shapes) if not b.fixed and b.release_time > 0}
-        self._initial_velocity = {k: (b.velocity, b.angular_velocity) for k, b in enumerate(shapes)}
         f.offset.from_numpy(np.concatenate([b.offsets for b in shapes]).astype(dtype))
         owner = np.concatenate([np.full(b.particle_count, i, np.int32) for i, b in enumerate(shapes)]
                                + [np.full(len(supports), -1, np.int32)])
@@ -147,10 +146,9 @@ class DEMSolver:
         f = self.fields
         for k in [k for k, at in self._pending_release.items() if time >= at - 1e-12]:
             del self._pending_release[k]
-            velocity, omega = self._initial_velocity[k]
             f.movable[k] = 1
-            f.vel[k] = ti.Vector(list(velocity))
-            f.omega[k] = omega
+            f.vel[k] = ti.Vector(list(self.shapes[k].velocity))
+            f.omega[k] = self.shapes[k].angular_velocity
             K.rebuild_particles(f)
 
     def advance(self, dt: float, time: float = 0.0) -> DEMReport:

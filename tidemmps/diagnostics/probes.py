@@ -189,9 +189,8 @@ def build_probes(scene, blocks=()) -> list[Probe]:
             probes.append(BlockPoseProbe(p.name, names.index(p.block)))
         elif p.kind == "block_motion":
             watched = [names.index(n) for n in p.blocks] if p.blocks else range(len(names))
-            d0 = blocks[0].spacing if blocks else l0
             probes.append(BlockMotionProbe(p.name, names, list(watched), [b.center for b in blocks],
-                                           [b.angle for b in blocks], p.displacement or 0.5 * d0,
+                                           [b.angle for b in blocks], p.displacement or 0.5 * blocks[0].spacing,
                                            np.radians(p.rotation_deg)))
         else:
             raise ValueError(f"unknown probe kind {p.kind!r}")

@@ -233,7 +233,7 @@ def scene_support_points(scene) -> np.ndarray:
     """Centres [k, 2] [m] of every ``[[support]]`` disc and of the support discs on mounds with ``supports``."""
     d0 = block_spacing(scene)
     rows = [support_points(s.points, s.spacing or d0) for s in scene.support]
-    for mound in getattr(scene, "mound", []):
+    for mound in scene.mound:
         if mound.supports:
             rows += [support_points(chain, d0) for chain in upward_chains(mound.points)]
     return np.concatenate(rows) if rows else np.zeros((0, 2))

@@ -90,7 +90,7 @@ def build_particles(scene, wall_layers: int, total_layers: int) -> ParticleSet:
 
     is_fluid = np.zeros(len(points), dtype=bool)
     velocity = np.zeros_like(points)
-    for region in list(scene.fluid) + [m for m in getattr(scene, "mound", []) if m.fill]:
+    for region in list(scene.fluid) + [m for m in scene.mound if m.fill]:
         mask = wet & region_mask(points, region) & ~is_fluid
         velocity[mask] = getattr(region, "velocity", (0.0, 0.0))
         is_fluid |= mask

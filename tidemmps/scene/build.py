@@ -27,14 +27,14 @@ def has_blocks(scene) -> bool:
     return bool(scene.block or scene.block_row)
 
 
-def check_physics(scene) -> None:
-    """The scene has something to simulate, and what it combines can be coupled."""
+def check_physics(scene, shapes) -> None:
+    """The scene has something to simulate, and what it combines can be coupled (``shapes``: its blocks)."""
     if not has_fluid(scene) and not has_blocks(scene):
         raise SceneError(scene.source_path, "fluid", "the scene has neither [[fluid]] regions nor blocks")
     if has_fluid(scene) and has_blocks(scene):
         from tidemmps.coupling.fluid_blocks import is_convex
 
-        for shape in block_shapes(scene):
+        for shape in shapes:
             if not is_convex(shape.outline):
                 raise SceneError(scene.source_path, "block", f"block '{shape.name}' is not convex; the band "
                                  "pressure force needs convex outlines (split it into convex blocks)")
@@ -135,9 +135,9 @@ def build_simulation(scene, particles: ParticleSet | None = None) -> Simulation:
     Water builds an MPS solver (with the mound drag when there are mounds), blocks a DEM solver, both together
     the fluid–block coupling, whose overlap drag joins the MPS body forces.
     """
-    check_physics(scene)
-    fluid = blocks = coupling = mound = None
     shapes = block_shapes(scene)
+    check_physics(scene, shapes)
+    fluid = blocks = coupling = mound = None
     if has_fluid(scene):
         from tidemmps.mps.solver import MPSSolver
 
@@ -172,7 +172,8 @@ def pressure_color_max(scene, particles: ParticleSet) -> float:
 
 def describe(scene, particles: ParticleSet | None = None) -> dict:
     """What ``scene`` would build: particle counts, n0 and λ, Δt and its Courant and viscous numbers; blocks."""
-    check_physics(scene)
+    shapes = block_shapes(scene)
+    check_physics(scene, shapes)
     particles = build_particle_set(scene) if particles is None else particles
     m, l0 = scene.mps, scene.mps.particle_spacing
     cn, cl = lattice_constants(m.radius_density, l0), lattice_constants(m.radius_laplacian, l0)
@@ -191,24 +192,24 @@ def describe(scene, particles: ParticleSet | None = None) -> dict:
         "courant_at_dt_max": speed * clock.dt_max / l0, "courant_at_dt": speed * dt / l0,
         "viscous_number_at_dt": scene.physics.viscosity * dt / l0**2,
         "pressure_solver": m.pressure_solver, "solver_tolerance": m.solver_tolerance,
-        "fluid": has_fluid(scene), "blocks": describe_blocks(scene), "coupling": describe_coupling(scene),
+        "fluid": has_fluid(scene), "blocks": describe_blocks(scene, shapes),
+        "coupling": describe_coupling(scene, shapes),
         "mounds": [{"name": m.name, "drag_constant_per_m": 0.5 * m.drag_coefficient * (1 - m.porosity) / m.porosity / l0,
                     "porosity": m.porosity} for m in scene.mound],
     }
 
 
-def describe_coupling(scene) -> dict | None:
+def describe_coupling(scene, shapes) -> dict | None:
     """Mode, α_b, band width, overlap-drag constant and drag reaction; ``None`` unless water and blocks meet."""
     if not (has_fluid(scene) and has_blocks(scene)):
         return None
-    c = coupling_settings(scene, block_shapes(scene))
+    c = coupling_settings(scene, shapes)
     return {"mode": c.mode, "alpha_b": c.alpha_b, "band_width_m": c.band_width, "drag_constant_per_m": c.drag_constant,
             "drag_reaction": c.drag_reaction}
 
 
-def describe_blocks(scene) -> dict | None:
+def describe_blocks(scene, shapes) -> dict | None:
     """Block counts, masses, contact constants and the DEM stability margin; ``None`` without blocks."""
-    shapes = block_shapes(scene)
     if not shapes:
         return None
     law = contact_law(scene)
