@@ -99,6 +99,8 @@ def cmd_check(args) -> int:
         _print_fluid(info)
     if info["blocks"]:
         _print_blocks(info["blocks"])
+    if info["waves"]:
+        _print_waves(info["waves"])
     for mound in info["mounds"]:
         print(f"  mound {mound['name'] or '(unnamed)'}: porosity {mound['porosity']:g}, drag constant K = "
               f"{mound['drag_constant_per_m']:.4g} 1/m")
@@ -128,6 +130,20 @@ def _print_blocks(b: dict) -> None:
           f"eta_n = {b['eta_n']:.4g} N s/m^2, k_s = {b['ks']:.4g} N/m^2, eta_s = {b['eta_s']:.4g} N s/m^2")
     print(f"  dt_DEM = {b['dt_dem_s']:.3g} s ({b['substeps']} sub-steps); critical step "
           f"{b['critical_dt_s']:.3g} s ({b['critical_contact']} contacts)")
+
+
+def _print_waves(w: dict) -> None:
+    print(f"  waves (Boussinesq): {w['cells']} cells, dx = {w['cell_size_m']:.4g} m, dt = {w['dt_s']:.4g} s, "
+          f"Courant {w['courant']:.3g}, depth {w['depth_min_m']:.4g}-{w['depth_max_m']:.4g} m, "
+          f"breaking {'on' if w['breaking'] else 'off'}")
+    for m in w["makers"]:
+        if "kh" in m:
+            print(f"  wave maker {m['kind']} at x = {m['x_m']:g} m: T = {m['period_s']:.4g} s, kh = {m['kh']:.3f}, "
+                  f"L = {m['wavelength_m']:.4g} m = {m['cells_per_wavelength']:.1f} cells, "
+                  f"{m['steps_per_period']:.0f} steps per period; sponges {m['sponge_left_wavelengths']:.2g} L "
+                  f"(left), {m['sponge_right_wavelengths']:.2g} L (right)")
+        else:
+            print(f"  wave maker {m['kind']} at x = {m['x_m']:g} m: H/h = {m['height_over_depth']:.3g}")
 
 
 def cmd_calibrate(args) -> int:

@@ -17,7 +17,7 @@ from tidemmps import __version__, runtime
 from tidemmps.errors import SimulationError
 from tidemmps.geometry.blocks import scene_support_points, wall_segments
 from tidemmps.recorders import RecorderSet, open_recorders
-from tidemmps.recorders.base import BlockSpec, ProbeSpec, RunInfo
+from tidemmps.recorders.base import BlockSpec, ProbeSpec, RunInfo, WaveGridSpec
 from tidemmps.scene import resolved_toml, write_resolved
 from tidemmps.scene.build import build_particle_set, build_simulation, pressure_color_max
 
@@ -75,6 +75,22 @@ def contact_force_scale(scene, blocks: tuple[BlockSpec, ...]) -> float:
     return size / max(heaviest.mass * scene.physics.gravity, 1e-12)
 
 
+# Automatic vertical exaggeration of the wave drawing: the deepest water spans this fraction of the grid length.
+WAVE_DRAWING_DEPTH_FRACTION = 0.2
+
+
+def wave_grid_spec(scene, simulation) -> WaveGridSpec | None:
+    waves = simulation.waves
+    if waves is None:
+        return None
+    grid = waves.grid
+    h_max = float(grid.depth.max())
+    exaggeration = scene.output.wave_exaggeration or WAVE_DRAWING_DEPTH_FRACTION * (grid.x_max - grid.x_min) / h_max
+    gauges = tuple((p.name, p.x) for p in scene.probe if p.kind == "water_level")
+    return WaveGridSpec(grid.x, grid.x_faces, grid.depth, waves.settings.still_water_level, grid.cell_size, waves.dt,
+                        waves.settings.beta, exaggeration, gauges)
+
+
 def run_info(scene, particles, simulation) -> RunInfo:
     d = scene.domain
     blocks = block_specs(simulation)
@@ -93,7 +109,8 @@ def run_info(scene, particles, simulation) -> RunInfo:
         contact_force_scale=contact_force_scale(scene, blocks), block_particles=scene.output.block_particles,
         contact_arrows=scene.output.contact_arrows,
         mound_polygons=tuple(np.asarray(m.points, float) for m in scene.mound),
-        coupled=simulation.coupling is not None, alpha_b=scene.coupling.effective_alpha_b)
+        coupled=simulation.coupling is not None, alpha_b=scene.coupling.effective_alpha_b,
+        waves=wave_grid_spec(scene, simulation))
 
 
 def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progress: bool = True,

@@ -1,7 +1,8 @@
 """Clock, step and run loop: the solvers advance, probes measure, recorders write on their schedules.
 
 ``Simulation.step()`` chooses Δt (maximum step, Courant and viscous limits), advances the fluid (MPS) and then
-the blocks (DEM, sub-stepped inside), and returns the step's statistics; ``run()`` repeats it until the stop
+the blocks (DEM, sub-stepped inside), or the offshore wave model (Boussinesq, its own fixed Δt), and returns
+the step's statistics; ``run()`` repeats it until the stop
 time, handing a ``Snapshot`` to the recorders at t = 0 and at every output interval, and stops cleanly on a
 ``SimulationError``.
 """
@@ -57,14 +58,15 @@ class RunStatistics:
 class Simulation:
     """One scene's physics and probes, advanced by ``step()``.
 
-    ``fluid`` (an MPS solver) and ``blocks`` (a DEM solver) are each optional: a scene builds only what it has.
+    ``fluid`` (an MPS solver), ``blocks`` (a DEM solver) and ``waves`` (a Boussinesq solver, alone for now) are
+    each optional: a scene builds only what it has.
     ``coupling`` (both present) hands the water's band pressure to the blocks after each fluid step; its overlap
     drag on the water is one of the fluid's body forces.
     """
 
-    def __init__(self, fluid, blocks, probes: list[Probe], clock: Clock, coupling=None, mound=None):
+    def __init__(self, fluid, blocks, probes: list[Probe], clock: Clock, coupling=None, mound=None, waves=None):
         self.fluid, self.blocks, self.probes, self.clock = fluid, blocks, probes, clock
-        self.coupling, self.mound = coupling, mound
+        self.coupling, self.mound, self.waves = coupling, mound, waves
         self.time = 0.0
         self.max_speed = max(fluid.check_health() if fluid else 0.0,
                              blocks.check_health().max_speed if blocks else 0.0)
@@ -75,6 +77,10 @@ class Simulation:
         return self.statistics.steps
 
     def step(self) -> StepStats:
+        if self.waves is not None:
+            self.waves.step()
+            self.time += self.waves.dt
+            return self._step_statistics(self.waves.dt, None, None)
         dt = self.clock.dt(self.max_speed)
         fluid = self.fluid.step(dt) if self.fluid is not None else None
         if self.coupling is not None:
@@ -94,7 +100,8 @@ class Simulation:
         self.statistics.ppe_iterations.append(iterations)
         return StepStats(self.step_count, self.time, dt, iterations, fluid.ppe.residual if fluid else 0.0,
                          fluid_speed, self.particle_count, block_speed, blocks.contact_count if blocks else 0,
-                         blocks.max_overlap if blocks else 0.0)
+                         blocks.max_overlap if blocks else 0.0,
+                         self.waves.max_elevation if self.waves is not None else 0.0)
 
     @property
     def particle_count(self) -> int:
@@ -107,14 +114,15 @@ class Simulation:
             host = {"position": np.zeros((0, 2)), "velocity": np.zeros((0, 2)), "pressure": np.zeros(0),
                     "kind": np.zeros(0, np.int32)}
         blocks = self._block_state(host) if self.blocks is not None else None
-        reading = ProbeReading(host["position"], host["velocity"], host["pressure"], host["kind"], blocks)
+        waves = self.waves.frame() if self.waves is not None else None
+        reading = ProbeReading(host["position"], host["velocity"], host["pressure"], host["kind"], blocks, waves)
         values = {p.name: np.asarray(p.measure(reading), dtype=np.float64) for p in self.probes}
         events = tuple(event for p in self.probes for event in p.take_events())
         state = self.fluid.state if self.fluid is not None else None
         mound = state.by_id(self.mound.inside_mask()) if self.mound is not None else None
         band = state.by_id(self.coupling.highlighted()) if self.coupling is not None else None
         return Snapshot(self.step_count, self.time, host["position"], host["velocity"], host["pressure"], values,
-                        blocks, events, mound, band)
+                        blocks, events, mound, band, waves)
 
     def _block_state(self, host) -> BlockState:
         points, forces = self.blocks.contacts()
@@ -133,6 +141,8 @@ class Simulation:
 
     def counts(self) -> dict[str, int]:
         counts = self.fluid.counts() if self.fluid is not None else {}
+        if self.waves is not None:
+            counts.update(wave_cells=self.waves.grid.cells)
         if self.blocks is not None:
             counts.update(blocks=self.blocks.fields.block_count, block_particles=self.blocks.fields.particle_count,
                           supports=self.blocks.fields.support_count)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tidemmps.geometry.lattice import DUMMY, FLUID
-from tidemmps.recorders.base import BlockState, Event
+from tidemmps.recorders.base import BlockState, Event, WaveFrame
 
 
 @dataclass(frozen=True)
@@ -23,6 +23,7 @@ class ProbeReading:
     pressure: np.ndarray
     kind: np.ndarray
     blocks: BlockState | None = None
+    waves: WaveFrame | None = None
 
 
 class Probe:
@@ -85,6 +86,19 @@ class WaterLevelProbe(Probe):
     def measure(self, r):
         near = (r.kind == FLUID) & (np.abs(r.position[:, 0] - self.x) < self.width)
         return np.array([r.position[near, 1].max() + self.half if near.any() else np.nan])
+
+
+class WaveGaugeProbe(Probe):
+    """Surface elevation z = still_water_level + η [m] on the Boussinesq grid at x, linear between cell centres."""
+
+    kind, units = "water_level", "m"
+
+    def __init__(self, name, x, cell_x, still_water_level):
+        super().__init__(name)
+        self.x, self.cell_x, self.level = x, cell_x, still_water_level
+
+    def measure(self, r):
+        return np.array([self.level + np.interp(self.x, self.cell_x, r.waves.eta)])
 
 
 class ColumnHeightProbe(WaterLevelProbe):
@@ -163,10 +177,11 @@ class BlockMotionProbe(Probe):
         return np.array([float(self.moved.sum())])
 
 
-def build_probes(scene, blocks=()) -> list[Probe]:
+def build_probes(scene, blocks=(), waves=None) -> list[Probe]:
     """Probe objects for the scene's ``[[probe]]`` entries, with the documented automatic sizes filled in.
 
-    ``blocks``: the scene's block shapes (``geometry.blocks.BlockShape``), in solver order.
+    ``blocks``: the scene's block shapes (``geometry.blocks.BlockShape``), in solver order; ``waves``: the
+    Boussinesq solver, whose grid the ``water_level`` gauges read.
     """
     l0 = scene.mps.particle_spacing
     z_min = scene.domain.z_min
@@ -177,6 +192,8 @@ def build_probes(scene, blocks=()) -> list[Probe]:
             probes.append(PressureProbe(p.name, p.x, p.z, p.radius or 2.0 * l0))
         elif p.kind == "velocity":
             probes.append(VelocityProbe(p.name, p.x, p.z, p.radius or 2.0 * l0))
+        elif p.kind == "water_level" and waves is not None:
+            probes.append(WaveGaugeProbe(p.name, p.x, waves.grid.x, waves.settings.still_water_level))
         elif p.kind == "water_level":
             probes.append(WaterLevelProbe(p.name, p.x, p.width or 1.5 * l0, l0))
         elif p.kind == "column_height":

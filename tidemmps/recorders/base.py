@@ -26,6 +26,8 @@ __all__ = [
     "BlockSpec",
     "BlockState",
     "Event",
+    "WaveGridSpec",
+    "WaveFrame",
     "RunInfo",
     "StepStats",
     "Snapshot",
@@ -139,6 +141,31 @@ class Event:
 
 
 @dataclass(frozen=True, eq=False)
+class WaveGridSpec:
+    """The Boussinesq grid, known before the first step: cell centres ``x`` [N] m, faces ``x_faces`` [N+1] m,
+    still-water ``depth`` [N] m, ``still_water_level`` z [m], and the vertical exaggeration of the rerun drawing."""
+
+    x: np.ndarray
+    x_faces: np.ndarray
+    depth: np.ndarray
+    still_water_level: float
+    cell_size: float     # [m]
+    dt: float            # [s]
+    dispersion: float    # B [-]
+    exaggeration: float  # rerun draws (x, E η) and (x, −E h)
+    gauges: tuple[tuple[str, float], ...] = ()  # (probe name, x [m])
+
+
+@dataclass(frozen=True, eq=False)
+class WaveFrame:
+    """η [N] m at the cells and P [N+1] m²/s at the faces, at ``time`` [s] (P is half a step ahead)."""
+
+    time: float
+    eta: np.ndarray
+    discharge: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class RunInfo:
     """Static facts about a run, known before the first step.
 
@@ -171,6 +198,7 @@ class RunInfo:
     mound_polygons: tuple[np.ndarray, ...] = ()  # [k, 2] outlines of the permeable mounds [m]
     coupled: bool = False                  # water and blocks: fluid-load series per block
     alpha_b: float = 1.0                   # factor on the pressure force in the block equations
+    waves: WaveGridSpec | None = None      # the Boussinesq grid, with an offshore wave model
 
     def __post_init__(self) -> None:
         n = len(self.particle_kind)
@@ -213,6 +241,7 @@ class StepStats:
     block_max_speed: float = 0.0  # [m/s] fastest block particle
     contact_count: int = 0        # active block contacts
     max_overlap: float = 0.0      # deepest contact overlap in the step, fraction of the contact reach [-]
+    wave_max_elevation: float = 0.0  # [m] largest |η| on the Boussinesq grid
 
 
 @dataclass(frozen=True, eq=False)
@@ -234,6 +263,7 @@ class Snapshot:
     events: tuple[Event, ...] = ()
     mound_mask: np.ndarray | None = None  # [N] bool: fluid particles inside a mound
     band_mask: np.ndarray | None = None   # [N] bool: band particles of the highlighted block
+    waves: WaveFrame | None = None         # the Boussinesq state: η [cells] m, P [faces] m²/s
 
 
 class Recorder(abc.ABC):

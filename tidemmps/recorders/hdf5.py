@@ -2,7 +2,7 @@
 
 Every per-frame dataset is resizable along its first axis and grows by one row per frame; the file is flushed
 after every frame. Solver statistics are buffered and appended in blocks of :data:`SOLVER_BLOCK_STEPS` steps
-(and at every frame and at close). Every dataset carries a non-empty ``units`` attribute ("1" = dimensionless).
+(and at close). Dataset handles are looked up once, at open. Every dataset carries a non-empty ``units`` attribute ("1" = dimensionless).
 The layout is documented in ``docs/output.md``.
 """
 
@@ -35,6 +35,7 @@ SOLVER_DATASETS: dict[str, tuple[type, str]] = {
     "block_max_speed": (np.float64, "m/s"),
     "contact_count": (np.int64, "1"),
     "max_overlap": (np.float64, "1"),
+    "wave_max_elevation": (np.float64, "m"),
 }
 
 # BlockState field -> (row shape, units) of /blocks/<name>/<field>.
@@ -66,7 +67,8 @@ _LARGE_CHUNK_BYTES = 1 << 20
 
 
 class HDF5Recorder(Recorder):
-    """Writes ``/time``, ``/step``, ``/particles/*``, ``/probes/<name>/*``, ``/blocks/*`` and ``/solver/*`` to ``path``."""
+    """Writes ``/time``, ``/step``, ``/particles/*``, ``/probes/<name>/*``, ``/blocks/*``, ``/waves/*`` and
+    ``/solver/*`` to ``path``."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
@@ -74,6 +76,7 @@ class HDF5Recorder(Recorder):
         self._info: RunInfo | None = None
         self._pending_steps: list[StepStats] = []
         self._closed = False
+        self._datasets: dict[str, h5py.Dataset] = {}
 
     def open(self, info: RunInfo) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -124,6 +127,8 @@ class HDF5Recorder(Recorder):
 
         if info.blocks:
             self._open_blocks(f, info)
+        if info.waves is not None:
+            self._open_waves(f, info)
 
         solver = f.create_group("solver")
         for name, (dtype, units) in SOLVER_DATASETS.items():
@@ -162,18 +167,32 @@ class HDF5Recorder(Recorder):
                                          .reshape(-1, 2, 2))
             data.attrs["units"] = "m"
 
+    @staticmethod
+    def _open_waves(f: h5py.File, info: RunInfo) -> None:
+        spec = info.waves
+        waves = f.create_group("waves")
+        waves.attrs["cell_size"], waves.attrs["dt"] = spec.cell_size, spec.dt
+        waves.attrs["still_water_level"], waves.attrs["dispersion"] = spec.still_water_level, spec.dispersion
+        for name, data, units in (("x", spec.x, "m"), ("x_faces", spec.x_faces, "m"), ("depth", spec.depth, "m")):
+            dataset = waves.create_dataset(name, data=np.asarray(data, dtype=np.float64))
+            dataset.attrs["units"] = units
+        _series(waves, "time", (), np.float64, "s")
+        eta = _series(waves, "eta", (len(spec.x),), np.float64, "m")
+        eta.attrs["description"] = "surface elevation above the still water at the cell centres /waves/x"
+        discharge = _series(waves, "discharge", (len(spec.x_faces),), np.float64, "m^2/s")
+        discharge.attrs["description"] = "line discharge P at the faces /waves/x_faces, half a step after /waves/time"
+
     def _write_blocks(self, f: h5py.File, snap: Snapshot) -> None:
         info, state = self._info, snap.blocks
         if state is None:
             raise ValueError("snapshot has no block state but the run has blocks")
-        blocks = f["blocks"]
-        _append(blocks["time"], snap.time)
+        _append(self._dataset("blocks/time"), snap.time)
         for index, spec in enumerate(info.blocks):
-            group = blocks[spec.name]
             for name in _block_datasets(info):
-                _append(group[name], np.asarray(getattr(state, name), dtype=np.float64)[index])
+                _append(self._dataset(f"blocks/{spec.name}/{name}"),
+                        np.asarray(getattr(state, name), dtype=np.float64)[index])
         if info.block_particles and state.particle_position is not None:
-            _append(blocks["particle_position"], state.particle_position)
+            _append(self._dataset("blocks/particle_position"), state.particle_position)
 
     def record_step(self, stats: StepStats) -> None:
         self._pending_steps.append(stats)
@@ -181,26 +200,38 @@ class HDF5Recorder(Recorder):
             self._write_pending_steps()
             self._require_file().flush()
 
+    def _dataset(self, path: str) -> h5py.Dataset:
+        """The dataset at ``path``, its handle cached (a group lookup costs ~50 µs)."""
+        dataset = self._datasets.get(path)
+        if dataset is None:
+            dataset = self._datasets[path] = self._require_file()[path]
+        return dataset
+
     def record_frame(self, snap: Snapshot) -> None:
         f = self._require_file()
         info = self._info
-        _append(f["time"], snap.time)
-        _append(f["step"], snap.step)
+        _append(self._dataset("time"), snap.time)
+        _append(self._dataset("step"), snap.step)
         if info.store_particles and info.particle_count > 0:
             n = info.particle_count
-            _append(f["particles/position"], _checked(snap.position, (n, 2), "position"))
-            _append(f["particles/velocity"], _checked(snap.velocity, (n, 2), "velocity"))
-            _append(f["particles/pressure"], _checked(snap.pressure, (n,), "pressure"))
+            _append(self._dataset("particles/position"), _checked(snap.position, (n, 2), "position"))
+            _append(self._dataset("particles/velocity"), _checked(snap.velocity, (n, 2), "velocity"))
+            _append(self._dataset("particles/pressure"), _checked(snap.pressure, (n,), "pressure"))
         for name, value in snap.probes.items():
             spec = info.probe(name)
-            group = f["probes"][name]
-            _append(group["time"], snap.time)
-            _append(group["value"], _checked(value, (len(spec.components),), f"probe {name!r}"))
+            _append(self._dataset(f"probes/{name}/time"), snap.time)
+            _append(self._dataset(f"probes/{name}/value"), _checked(value, (len(spec.components),), f"probe {name!r}"))
         for event in snap.events:
             _append_event(f["probes"][event.probe]["events"], event)
         if info.blocks:
             self._write_blocks(f, snap)
-        self._write_pending_steps()
+        if info.waves is not None:
+            if snap.waves is None:
+                raise ValueError("snapshot has no wave state but the run has a wave model")
+            _append(self._dataset("waves/time"), snap.time)
+            _append(self._dataset("waves/eta"), _checked(snap.waves.eta, (len(info.waves.x),), "waves eta"))
+            _append(self._dataset("waves/discharge"), _checked(snap.waves.discharge, (len(info.waves.x_faces),),
+                                                               "waves discharge"))
         f.flush()
 
     def close(self, status: str) -> None:
@@ -208,6 +239,7 @@ class HDF5Recorder(Recorder):
             return
         self._closed = True
         f, self._file = self._file, None
+        self._datasets.clear()
         if f is None:
             return
         try:
@@ -232,7 +264,7 @@ class HDF5Recorder(Recorder):
             f = self._require_file()
         steps, self._pending_steps = self._pending_steps, []
         for name in SOLVER_DATASETS:
-            _append_block(f["solver"][name], np.array([getattr(s, name) for s in steps]))
+            _append_block(f[f"solver/{name}"], np.array([getattr(s, name) for s in steps]))
 
 
 def _block_datasets(info: RunInfo) -> dict[str, tuple[tuple[int, ...], str]]:

@@ -23,8 +23,12 @@ documented in ``docs/output.md``; in short:
   contact_force (magnitude) [N/m], contact_torque [N m/m]; in water also pressure_force_x/z (before α_b),
   drag_force_x/z, contact_force_x/z [N/m], pressure_torque, drag_torque [N m/m], buoyancy_reference [N/m]
 - ``events/<probe>``  TextLog, one entry per event (a block starting to move), at the event's own sim_time
+- ``waves``           static Transform3D scaling the wave drawing vertically by ``RunInfo.waves.exaggeration`` (and
+  turning it z-up); below it, in true (x, η) metres: ``waves/eta`` LineStrips2D per frame, the surface elevation
+  at the cell centres; static ``waves/bed`` (at −h), ``waves/still_water`` (η = 0) and ``waves/gauges`` (a
+  vertical mark per water_level gauge, labelled)
 - ``solver/<field>``  Scalars per step: ppe_iterations, ppe_residual, dt, max_speed, particle_count (with fluid);
-  block_max_speed, contact_count, max_overlap (with blocks)
+  block_max_speed, contact_count, max_overlap (with blocks); wave_max_elevation (with waves)
 
 Everything under ``world`` is logged in simulation coordinates (x, z) [m]. Rerun's 2D views draw +y downwards
 and have no setting for the opposite, so the static transform on ``world`` scales y by -1 and the 2D view's
@@ -65,6 +69,11 @@ SOLVER_SERIES: dict[str, str] = {
 }
 FLUID_SERIES = ("ppe_iterations", "ppe_residual", "max_speed", "particle_count")
 BLOCK_SERIES: dict[str, str] = {"block_max_speed": "m/s", "contact_count": "1", "max_overlap": "1"}
+WAVE_SERIES: dict[str, str] = {"wave_max_elevation": "m"}
+WAVE_COLOR = (60, 130, 230)
+BED_COLOR = (140, 110, 70)
+GAUGE_COLOR = (230, 80, 60)
+GAUGE_MARK_HEIGHT = 0.25  # gauge marks reach this fraction of the deepest water above the still level
 
 # Per-block time series: quantity -> units.
 BLOCK_QUANTITIES: dict[str, str] = {
@@ -173,10 +182,27 @@ class RerunRecorder(Recorder):
             rec.log(f"solver/{field}", rr.SeriesLines(names=[f"{field} [{units}]"]), static=True)
         if info.blocks:
             self._log_static_blocks(info)
+        if info.waves is not None:
+            self._log_static_waves(info)
         for k, polygon in enumerate(info.mound_polygons):
             outline = np.vstack([polygon, polygon[:1]]).astype(np.float32)
             rec.log(f"world/mounds/{k}", rr.LineStrips2D([outline], colors=[MOUND_COLOR], draw_order=DRAW_ON_TOP),
                     static=True)
+
+    def _log_static_waves(self, info: RunInfo) -> None:
+        rec, spec = self._rec, info.waves
+        x = np.asarray(spec.x, np.float32)
+        h_max = float(np.max(spec.depth))
+        rec.log("waves", rr.Transform3D(scale=[1.0, -float(spec.exaggeration), 1.0]), static=True)
+        rec.log("waves/bed", rr.LineStrips2D([np.column_stack([x, -np.asarray(spec.depth, np.float32)])],
+                                             colors=[BED_COLOR]), static=True)
+        ends = [[float(spec.x_faces[0]), 0.0], [float(spec.x_faces[-1]), 0.0]]
+        rec.log("waves/still_water", rr.LineStrips2D([ends], colors=[DOMAIN_COLOR]), static=True)
+        if spec.gauges:
+            marks = [[[gx, -float(np.interp(gx, spec.x, spec.depth))], [gx, GAUGE_MARK_HEIGHT * h_max]]
+                     for _, gx in spec.gauges]
+            rec.log("waves/gauges", rr.LineStrips2D(marks, colors=[GAUGE_COLOR], labels=[n for n, _ in spec.gauges],
+                                                    show_labels=True), static=True)
 
     def _log_static_blocks(self, info: RunInfo) -> None:
         rec = self._rec
@@ -241,6 +267,11 @@ class RerunRecorder(Recorder):
                 rec.log(f"probes/{name}", rr.Scalars(value))
         if info.blocks:
             self._log_blocks(snap)
+        if info.waves is not None:
+            if snap.waves is None:
+                raise ValueError("snapshot has no wave state but the run has a wave model")
+            line = np.column_stack([info.waves.x, snap.waves.eta]).astype(np.float32)
+            rec.log("waves/eta", rr.LineStrips2D([line], colors=[WAVE_COLOR], draw_order=DRAW_ON_TOP))
         for event in snap.events:
             rec.set_time("sim_time", duration=float(event.time))
             rec.log(f"events/{event.probe}", rr.TextLog(event.message, level="INFO"))
@@ -318,6 +349,8 @@ def solver_series(info: RunInfo) -> dict[str, str]:
     series = {field: units for field, units in SOLVER_SERIES.items() if info.has_fluid or field not in FLUID_SERIES}
     if info.blocks:
         series.update(BLOCK_SERIES)
+    if info.waves is not None:
+        series.update(WAVE_SERIES)
     return series
 
 
@@ -359,9 +392,25 @@ def build_blueprint(info: RunInfo) -> rrb.Blueprint:
     if events:
         block_views.append(rrb.TextLogView(name="events", origin="/events"))
     plots = rrb.Vertical(*probe_views, *block_views, solver_views)
+    scenes = [scene] if info.particle_count or info.blocks else []
+    if info.waves is not None:
+        scenes.append(wave_view(info))
+    left = scenes[0] if len(scenes) == 1 else rrb.Vertical(*scenes)
     return rrb.Blueprint(
-        rrb.Horizontal(scene, plots, column_shares=[3, 2]),
+        rrb.Horizontal(left, plots, column_shares=[3, 2]),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(timeline="sim_time", state="collapsed"),
     )
+
+
+def wave_view(info: RunInfo) -> rrb.Spatial2DView:
+    """The Boussinesq profile: η(x) over the bed, both exaggerated vertically by ``info.waves.exaggeration``."""
+    spec = info.waves
+    x0, x1 = float(spec.x_faces[0]), float(spec.x_faces[-1])
+    depth = float(spec.exaggeration) * float(np.max(spec.depth))
+    margin = _BOUNDS_MARGIN * (x1 - x0)
+    return rrb.Spatial2DView(
+        name=f"waves (vertical x{spec.exaggeration:.3g})", origin="/", contents=["/waves/**"],
+        visual_bounds=rrb.VisualBounds2D(x_range=[x0 - margin, x1 + margin],
+                                         y_range=[-(GAUGE_MARK_HEIGHT + 0.1) * depth, 1.05 * depth]))

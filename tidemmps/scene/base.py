@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+import types
+from typing import Annotated, Union, get_args, get_origin
 
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo
@@ -42,3 +43,14 @@ def inline_toml(value: object) -> str:
     if isinstance(value, dict):
         return "{ " + ", ".join(f"{key} = {inline_toml(item)}" for key, item in value.items()) + " }"
     return tomli_w.dumps({"value": value}).strip().removeprefix("value = ")
+
+
+def table_model(annotation: object) -> type[BaseModel] | None:
+    """The model class of a table field: ``annotation`` itself, or X of an optional table ``X | None``."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    if get_origin(annotation) in (Union, types.UnionType):
+        members = [arg for arg in get_args(annotation) if arg is not type(None)]
+        if len(members) == 1 and isinstance(members[0], type) and issubclass(members[0], BaseModel):
+            return members[0]
+    return None

@@ -1,6 +1,7 @@
 """The only wiring code: scene → particles and blocks → solvers → probes → ``Simulation``; the ``check`` summary.
 
-A scene builds only the physics it has: ``[[fluid]]`` regions make an MPS solver, blocks make a DEM solver.
+A scene builds only the physics it has: ``[[fluid]]`` regions make an MPS solver, blocks make a DEM solver,
+``[boussinesq]`` the offshore wave model (no particle field).
 ``describe(scene)`` works on the host only (geometry and lattice sums), so ``tidemmps check`` compiles nothing.
 """
 
@@ -27,10 +28,15 @@ def has_blocks(scene) -> bool:
     return bool(scene.block or scene.block_row)
 
 
+def has_waves(scene) -> bool:
+    return scene.boussinesq is not None
+
+
 def check_physics(scene, shapes) -> None:
     """The scene has something to simulate, and what it combines can be coupled (``shapes``: its blocks)."""
-    if not has_fluid(scene) and not has_blocks(scene):
-        raise SceneError(scene.source_path, "fluid", "the scene has neither [[fluid]] regions nor blocks")
+    if not has_fluid(scene) and not has_blocks(scene) and not has_waves(scene):
+        raise SceneError(scene.source_path, "fluid", "the scene has neither [[fluid]] regions, blocks nor a "
+                         "[boussinesq] wave model")
     if has_fluid(scene) and has_blocks(scene):
         from tidemmps.coupling.fluid_blocks import is_convex
 
@@ -154,7 +160,12 @@ def build_simulation(scene, particles: ParticleSet | None = None) -> Simulation:
 
         coupling = FluidBlockCoupling(fluid, blocks, coupling_settings(scene, shapes))
         fluid.body_forces.append(coupling)
-    return Simulation(fluid, blocks, build_probes(scene, shapes), clock_of(scene), coupling, mound)
+    waves = None
+    if has_waves(scene):
+        from tidemmps.boussinesq.build import wave_model
+
+        waves = wave_model(scene)
+    return Simulation(fluid, blocks, build_probes(scene, shapes, waves), clock_of(scene), coupling, mound, waves)
 
 
 def fluid_height(particles: ParticleSet, spacing: float) -> float:
@@ -192,7 +203,7 @@ def describe(scene, particles: ParticleSet | None = None) -> dict:
         "courant_at_dt_max": speed * clock.dt_max / l0, "courant_at_dt": speed * dt / l0,
         "viscous_number_at_dt": scene.physics.viscosity * dt / l0**2,
         "pressure_solver": m.pressure_solver, "solver_tolerance": m.solver_tolerance,
-        "fluid": has_fluid(scene), "blocks": describe_blocks(scene, shapes),
+        "fluid": has_fluid(scene), "blocks": describe_blocks(scene, shapes), "waves": describe_waves(scene),
         "coupling": describe_coupling(scene, shapes),
         "mounds": [{"name": m.name, "drag_constant_per_m": 0.5 * m.drag_coefficient * (1 - m.porosity) / m.porosity / l0,
                     "porosity": m.porosity} for m in scene.mound],
@@ -221,3 +232,12 @@ def describe_blocks(scene, shapes) -> dict | None:
             "mass_max_kg_per_m": max(s.mass for s in shapes), "particle_mass_kg_per_m": m,
             "kn": kn, "eta_n": eta_n, "ks": ks, "eta_s": eta_s, "substeps": scene.dem.substeps,
             **check_dem_stability(scene, shapes)}
+
+
+def describe_waves(scene) -> dict | None:
+    """Grid, step and wave makers of the Boussinesq model; ``None`` without one (host only, nothing compiles)."""
+    if not has_waves(scene):
+        return None
+    from tidemmps.boussinesq.build import describe_wave_model
+
+    return describe_wave_model(scene)

@@ -16,7 +16,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from tidemmps.errors import SceneError
-from tidemmps.scene.base import inline_toml
+from tidemmps.scene.base import inline_toml, table_model
 from tidemmps.scene.schema import LIST_VARIANTS, Scene
 
 _INDEX = re.compile(r"\[(\d+)\]")
@@ -137,9 +137,9 @@ def _set_override(data: dict[str, Any], key: str, value: Any, source: str) -> No
         if last:
             node[token] = value
             return
-        annotation = model.model_fields[token].annotation if model is not None else None
-        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-            node, model = node.setdefault(token, {}), annotation
+        table = table_model(model.model_fields[token].annotation) if model is not None else None
+        if table is not None:
+            node, model = node.setdefault(token, {}), table
         elif model is Scene and token in LIST_VARIANTS:
             node, model, variants = node.setdefault(token, []), None, LIST_VARIANTS[token]
         elif isinstance(node.get(token), (list, dict)):

@@ -15,13 +15,14 @@ from typing import Literal, get_args, get_origin
 from pydantic import BaseModel, Field, PrivateAttr, ValidationInfo, field_validator, model_validator
 from pydantic_core import PydanticUndefined
 
-from tidemmps.scene.base import Point, SceneModel, SceneValueError, inline_toml, require_above_min
+from tidemmps.scene.base import Point, SceneModel, SceneValueError, inline_toml, require_above_min, table_model
 from tidemmps.scene.blocks import Block, BlockPolygon, BlockRectangle, BlockRow, DEMConfig, Support
 from tidemmps.scene.coupling import CouplingConfig, Mound
 from tidemmps.scene.probes import (
     PROBE_NAME_PATTERN, BlockMotionProbe, BlockPoseProbe, ColumnHeightProbe, FrontProbe, PressureProbe, Probe,
     VelocityProbe, WaterLevelProbe,
 )
+from tidemmps.scene.waves import BoussinesqConfig, WaveMaker
 from tidemmps.scene.regions import FluidBox, FluidPolygon, FluidRegion, WallBox, WallPolygon, WallPolyline, WallRegion
 
 __all__ = [
@@ -29,7 +30,7 @@ __all__ = [
     "OutputConfig", "FluidBox", "FluidPolygon", "FluidRegion", "WallBox", "WallPolygon", "WallPolyline",
     "WallRegion", "PressureProbe", "VelocityProbe", "WaterLevelProbe", "FrontProbe", "ColumnHeightProbe", "Probe",
     "PROBE_NAME_PATTERN", "DEMConfig", "Block", "BlockRectangle", "BlockPolygon", "BlockRow", "Support",
-    "BlockPoseProbe", "BlockMotionProbe", "CouplingConfig", "Mound", "Point", "SceneModel", "SceneValueError", "schema_reference_markdown",
+    "BlockPoseProbe", "BlockMotionProbe", "CouplingConfig", "Mound", "BoussinesqConfig", "WaveMaker", "Point", "SceneModel", "SceneValueError", "schema_reference_markdown",
 ]
 
 SCHEMA_VERSION = 1
@@ -140,6 +141,9 @@ class OutputConfig(SceneModel):
         0.0, ge=0, description="Contact-force arrow length per force [m per N/m]; 0 = the heaviest block's weight "
         "draws as long as its longest side.")
     contact_arrows: int = Field(200, ge=0, description="The strongest contacts drawn as arrows per frame [-].")
+    wave_exaggeration: float = Field(
+        0.0, ge=0, description="Vertical exaggeration of the Boussinesq drawing in rerun (eta and the bed) [-]; "
+        "0 = the deepest water drawn 1/5 of the grid length deep.")
 
 
 
@@ -154,6 +158,7 @@ LIST_VARIANTS: dict[str, dict[str, type[SceneModel]]] = {
     "wall": _variants(WallRegion),
     "probe": _variants(Probe),
     "block": _variants(Block),
+    "wave_maker": _variants(WaveMaker),
 }
 # Arrays of tables with one form (no ``kind`` choice).
 PLAIN_LISTS: dict[str, type[SceneModel]] = {"block_row": BlockRow, "support": Support, "mound": Mound}
@@ -179,6 +184,8 @@ class Scene(SceneModel):
     block_row: list[BlockRow] = Field(default_factory=list, description="Rows and layers of equal blocks along a line.")
     support: list[Support] = Field(default_factory=list, description="Fixed rows of support discs for blocks.")
     mound: list[Mound] = Field(default_factory=list, description="Permeable rubble mounds (porous drag on water).")
+    boussinesq: BoussinesqConfig | None = Field(None, description="Offshore wave model; unset = none.")
+    wave_maker: list[WaveMaker] = Field(default_factory=list, description="Wave makers of the Boussinesq model.")
     _source_path: str = PrivateAttr("<dict>")
 
     @property
@@ -211,6 +218,7 @@ class Scene(SceneModel):
                 if not all(domain.contains(x, z) for x, z in region.corners()):
                     raise SceneValueError(f"{key}[{index}]", f"region lies outside the domain {domain.describe()}")
         blocks = self._check_blocks()
+        self._check_waves(blocks)
         if self.coupling.highlight_block and self.coupling.highlight_block not in blocks:
             raise SceneValueError("coupling.highlight_block", f"no block named '{self.coupling.highlight_block}'")
         seen: set[str] = set()
@@ -218,7 +226,10 @@ class Scene(SceneModel):
             if probe.name in seen:
                 raise SceneValueError(f"probe[{index}].name", f"duplicate probe name '{probe.name}'")
             seen.add(probe.name)
-            self._check_probe_position(index, probe)
+            if self.boussinesq is not None and probe.kind == "water_level":
+                self._check_gauge_position(index, probe)
+            else:
+                self._check_probe_position(index, probe)
             if probe.kind.startswith("block_") and not blocks:
                 raise SceneValueError(f"probe[{index}].kind", f"'{probe.kind}' needs blocks; the scene has none")
             for name in getattr(probe, "blocks", None) or ([probe.block] if hasattr(probe, "block") else []):
@@ -249,6 +260,32 @@ class Scene(SceneModel):
                 if not all(self.domain.contains(x, z) for x, z in shape.world_outline()):
                     raise SceneValueError(key, f"block '{shape.name}' lies outside the domain {self.domain.describe()}")
         return seen
+
+    @property
+    def has_mps_water(self) -> bool:
+        """Whether the scene has MPS water: fluid regions or filled mounds."""
+        return bool(self.fluid) or any(m.fill for m in self.mound)
+
+    def _check_waves(self, blocks: set[str]) -> None:
+        """Wave makers need the wave model and lie on its grid, outside the sponges; the wave model runs alone."""
+        waves = self.boussinesq
+        if waves is None:
+            if self.wave_maker:
+                raise SceneValueError("wave_maker[0]", "wave makers need a [boussinesq] table")
+            return
+        if self.has_mps_water or blocks:
+            raise SceneValueError("boussinesq", "the wave model runs on its own for now: coupling it to MPS water "
+                                  "and blocks is not built yet (remove [[fluid]], mounds and blocks, or [boussinesq])")
+        for index, maker in enumerate(self.wave_maker):
+            if not waves.x_min + waves.sponge_left < maker.x < waves.x_max - waves.sponge_right:
+                raise SceneValueError(f"wave_maker[{index}].x", f"{maker.x:g} must lie on the wave grid "
+                                      f"[{waves.x_min:g}, {waves.x_max:g}] outside the sponges")
+
+    def _check_gauge_position(self, index: int, probe: Probe) -> None:
+        waves = self.boussinesq
+        if not waves.x_min <= probe.x <= waves.x_max:
+            raise SceneValueError(f"probe[{index}].x", f"{probe.x:g} lies outside the wave grid "
+                                  f"[{waves.x_min:g}, {waves.x_max:g}]")
 
     def _check_probe_position(self, index: int, probe: Probe) -> None:
         domain = self.domain
@@ -297,8 +334,7 @@ def _constraint_text(field) -> str:
 def _rows(table: str, model: type[SceneModel]) -> list[str]:
     rows = []
     for key, field in model.model_fields.items():
-        if isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel) or key in LIST_VARIANTS \
-                or key in PLAIN_LISTS:
+        if table_model(field.annotation) is not None or key in LIST_VARIANTS or key in PLAIN_LISTS:
             continue
         cells = [table, f"`{key}`", _type_name(field.annotation), _default_text(key, field), _constraint_text(field)]
         cells.append((field.description or "").replace("|", "\\|"))
@@ -324,8 +360,8 @@ def schema_reference_markdown() -> str:
     ]
     lines += _rows("(top level)", Scene)
     for key, field in Scene.model_fields.items():
-        if isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel):
-            lines += _rows(f"[{key}]", field.annotation)
+        if table_model(field.annotation) is not None:
+            lines += _rows(f"[{key}]", table_model(field.annotation))
     for key, variants in LIST_VARIANTS.items():
         for kind, model in variants.items():
             lines += _rows(f'[[{key}]] kind="{kind}"', model)

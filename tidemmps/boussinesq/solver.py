@@ -1,0 +1,201 @@
+"""The 1-D modified Boussinesq solver (physics.md §8.3): one fixed-Δt step of the staggered implicit scheme.
+
+State: η at the cells at time tⁿ, P at the faces at t^{n+1/2}. One ``step()``:
+
+1. continuity, explicit and conservative: η^{n+1} = ηⁿ − Δt/Δx (P_{i+1} − P_i)^{n+1/2} + Δt S^{n+1/2};
+2. momentum on the interior faces, the dispersive time-derivative terms and the sponge implicit:
+   (𝓛 + Δt ε) P^{n+3/2} = 𝓛 P^{n+1/2} + Δt R(η^{n+1}, P^{n+1}),
+   𝓛P = P − (β + 1/3) h² P_xx − (1/3) h h_x P_x,
+   R = −(P²/D)_x − g D η_x + β g h³ η_xxx + 2β g h² h_x η_xx − f P|P|/D² + (ν_t P_x)_x,
+   with P^{n+1} = (P^{n+1/2} + P^{n+3/2})/2 in the nonlinear terms: predicted by extrapolation, then corrected;
+3. optionally a 3-point Shapiro filter on P, and the breaking viscosity for the next step from η_t.
+
+The end faces are reflecting walls (P = 0); η has two mirrored ghost cells at each wall for the η_xxx stencil.
+The matrix of step 2 depends only on h, Δx, Δt and ε, so it is factored once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tidemmps.boussinesq.damping import BreakingModel
+from tidemmps.boussinesq.grid import WaveGrid
+from tidemmps.boussinesq.tridiagonal import SOLVERS
+from tidemmps.errors import SimulationError
+from tidemmps.recorders.base import WaveFrame
+
+# A wave higher than this multiple of the local depth means the run has gone unstable (a breaking wave reaches
+# about 0.8 h); it is stopped with a message rather than left to overflow.
+MAX_ELEVATION_OVER_DEPTH = 2.0
+
+
+@dataclass(frozen=True)
+class BoussinesqSettings:
+    gravity: float = 9.81
+    beta: float = 1.0 / 15.0          # dispersion coefficient B
+    friction: float = 0.0             # f of τ_b/ρ = f u|u| [-]
+    courant: float = 0.5              # √(g h_max) Δt / Δx
+    dt_max: float = math.inf          # [s]
+    sponge: np.ndarray | None = None  # ε at the faces [1/s]
+    breaking: bool = False
+    breaking_mixing_length: float = 1.2
+    breaking_onset: float = 0.65
+    breaking_final: float = 0.15
+    corrector_iterations: int = 1
+    filter_interval: int = 0          # steps between Shapiro filters of P; 0 = never
+    tridiagonal: str = "lapack"
+    still_water_level: float = 0.0    # z of the still-water surface [m]
+
+
+class BoussinesqSolver:
+    """Advances η and P on ``grid`` by fixed steps ``dt``; ``sources`` add mass (wave makers)."""
+
+    def __init__(self, grid: WaveGrid, settings: BoussinesqSettings, sources=(), eta=None, discharge=None):
+        self.grid, self.settings, self.sources = grid, settings, list(sources)
+        g, dx = settings.gravity, grid.cell_size
+        self.dt = min(settings.dt_max, settings.courant * dx / math.sqrt(g * float(grid.depth.max())))
+        n = grid.cells
+        self.eta = np.zeros(n) if eta is None else np.array(eta, dtype=np.float64)
+        self.discharge = np.zeros(n + 1) if discharge is None else np.array(discharge, dtype=np.float64)
+        self.discharge[0] = self.discharge[-1] = 0.0
+        self._previous = None  # P^{n−1/2}, for the predictor
+        self.time = 0.0
+        self.steps = 0
+        self.injected_volume = 0.0  # ∫∫ S dx dt [m²], so that mass = initial + injected
+        self.breaking = (BreakingModel(grid, g, settings.breaking_mixing_length, settings.breaking_onset,
+                                       settings.breaking_final) if settings.breaking else None)
+        self.eddy_viscosity = np.zeros(n)
+        self._prepare_coefficients()
+
+    # --- set-up ----------------------------------------------------------------------------------------------
+    def _prepare_coefficients(self) -> None:
+        s, grid, dx, dt = self.settings, self.grid, self.grid.cell_size, self.dt
+        h = grid.depth_faces[1:-1]
+        self._h_faces = h
+        self._slope = grid.slope_faces()
+        self._a = (s.beta + 1.0 / 3.0) * h**2            # (β + 1/3) h²
+        self._b = h * self._slope / 3.0                   # (1/3) h h_x
+        self._eta_xxx = s.beta * s.gravity * h**3 / dx**3
+        self._eta_xx = 2.0 * s.beta * s.gravity * h**2 * self._slope / (2.0 * dx**2)
+        lower = -self._a / dx**2 + self._b / (2.0 * dx)  # coefficient of P_{j−1}
+        upper = -self._a / dx**2 - self._b / (2.0 * dx)  # coefficient of P_{j+1}
+        sponge = np.zeros_like(h) if s.sponge is None else np.asarray(s.sponge, dtype=np.float64)[1:-1]
+        self._lower, self._upper = lower, upper
+        self._diagonal = 1.0 + 2.0 * self._a / dx**2
+        if s.tridiagonal not in SOLVERS:
+            raise ValueError(f"unknown tridiagonal solver {s.tridiagonal!r}; choose one of {', '.join(SOLVERS)}")
+        self._solver = SOLVERS[s.tridiagonal](lower[1:], self._diagonal + dt * sponge, upper[:-1])
+
+    # --- the algorithm ---------------------------------------------------------------------------------------
+    def step(self) -> WaveFrame:
+        """One step of Δt = ``self.dt``: continuity, then momentum (predictor–corrector), filter, breaking."""
+        dt, t = self.dt, self.time
+        eta_new = self._continuity(self.eta, self.discharge, t + 0.5 * dt)
+        discharge_new = self._momentum(eta_new)
+        self.steps += 1
+        if self.settings.filter_interval and self.steps % self.settings.filter_interval == 0:
+            shapiro_filter(discharge_new)
+        if self.breaking is not None:
+            eta_t = (eta_new - self.eta) / dt
+            self.eddy_viscosity = self.breaking.viscosity(eta_t, self.grid.depth + eta_new, t + dt)
+        self.eta, self._previous, self.discharge = eta_new, self.discharge, discharge_new
+        self.time = t + dt
+        self.check_health()
+        return self.frame()
+
+    def _continuity(self, eta: np.ndarray, discharge: np.ndarray, t_half: float) -> np.ndarray:
+        dt, dx = self.dt, self.grid.cell_size
+        eta_new = eta - (dt / dx) * np.diff(discharge)
+        for source in self.sources:
+            rate = source.rate(t_half)
+            eta_new += dt * rate
+            self.injected_volume += dt * dx * float(rate.sum())
+        return eta_new
+
+    def _momentum(self, eta: np.ndarray) -> np.ndarray:
+        """P^{n+3/2} from P^{n+1/2} and η^{n+1}."""
+        dt = self.dt
+        p_half = self.discharge
+        fixed = self._apply_operator(p_half) + dt * self._linear_forcing(eta)
+        guess = p_half if self._previous is None else 1.5 * p_half - 0.5 * self._previous
+        p_new = np.zeros_like(p_half)
+        for _ in range(1 + self.settings.corrector_iterations):
+            p_mid = guess if _ == 0 else 0.5 * (p_half + p_new)
+            p_new[1:-1] = self._solver.solve(fixed + dt * self._nonlinear_forcing(p_mid, eta))
+        return p_new
+
+    def _apply_operator(self, p: np.ndarray) -> np.ndarray:
+        """𝓛P on the interior faces (end walls: P = 0)."""
+        return self._lower * p[:-2] + self._diagonal * p[1:-1] + self._upper * p[2:]
+
+    def _linear_forcing(self, eta: np.ndarray) -> np.ndarray:
+        """−g D η_x + β g h³ η_xxx + 2β g h² h_x η_xx on the interior faces, D with η^{n+1}."""
+        g, dx = self.settings.gravity, self.grid.cell_size
+        e = np.concatenate(([eta[1], eta[0]], eta, [eta[-1], eta[-2]]))  # mirrored ghosts at both walls
+        n = len(eta)
+        em2, em1, e0, ep1 = e[1:n], e[2:n + 1], e[3:n + 2], e[4:n + 3]  # η_{j−2}, η_{j−1}, η_j, η_{j+1} at face j
+        depth = self._h_faces + 0.5 * (em1 + e0)
+        return (-g * depth * (e0 - em1) / dx
+                + self._eta_xxx * (ep1 - 3.0 * e0 + 3.0 * em1 - em2)
+                + self._eta_xx * (ep1 - e0 - em1 + em2))
+
+    def _nonlinear_forcing(self, p: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """−(P²/D)_x − f P|P|/D² + (ν_t P_x)_x on the interior faces."""
+        s, dx = self.settings, self.grid.cell_size
+        depth_cells = self.grid.depth + eta
+        p_cells = 0.5 * (p[:-1] + p[1:])
+        forcing = -np.diff(p_cells**2 / depth_cells) / dx
+        if s.friction > 0.0:
+            depth_faces = self._h_faces + 0.5 * (eta[:-1] + eta[1:])
+            inner = p[1:-1]
+            forcing -= s.friction * inner * np.abs(inner) / depth_faces**2
+        if self.breaking is not None:
+            forcing += np.diff(self.eddy_viscosity * np.diff(p) / dx) / dx
+        return forcing
+
+    # --- inspection ------------------------------------------------------------------------------------------
+    def frame(self) -> WaveFrame:
+        return WaveFrame(self.time, self.eta.copy(), self.discharge.copy())
+
+    @property
+    def volume(self) -> float:
+        """∫ η dx [m²]: the water volume above the still level, per unit width."""
+        return float(self.eta.sum() * self.grid.cell_size)
+
+    @property
+    def max_elevation(self) -> float:
+        return float(np.abs(self.eta).max())
+
+    def elevation_at(self, x: float) -> float:
+        """η [m] at x, linear between cell centres."""
+        return float(np.interp(x, self.grid.x, self.eta))
+
+    def check_health(self) -> None:
+        """SimulationError on NaN, a dry cell (the model has no wetting and drying) or a runaway elevation."""
+        eta, h = self.eta, self.grid.depth
+        if not np.all(np.isfinite(eta)) or not np.all(np.isfinite(self.discharge)):
+            bad = int(np.flatnonzero(~np.isfinite(eta))[0]) if not np.all(np.isfinite(eta)) else 0
+            raise SimulationError(
+                f"Boussinesq: NaN in the surface elevation at x = {self.grid.x[bad]:.4g} m, t = {self.time:.4g} s; "
+                "lower boussinesq.courant, refine boussinesq.cell_size or set boussinesq.breaking = true")
+        depth = h + eta
+        if depth.min() <= 0.0:
+            i = int(np.argmin(depth))
+            raise SimulationError(
+                f"Boussinesq: the water depth vanished at x = {self.grid.x[i]:.4g} m, t = {self.time:.4g} s (the "
+                "model has no wetting and drying); end the Boussinesq domain in deeper water or lower the waves")
+        ratio = np.abs(eta) / h
+        if ratio.max() > MAX_ELEVATION_OVER_DEPTH:
+            i = int(np.argmax(ratio))
+            raise SimulationError(
+                f"Boussinesq: |eta| = {abs(eta[i]):.3g} m exceeds {MAX_ELEVATION_OVER_DEPTH:g} x the depth at "
+                f"x = {self.grid.x[i]:.4g} m, t = {self.time:.4g} s (unstable); lower boussinesq.courant, set "
+                "boussinesq.breaking = true or boussinesq.filter_interval > 0")
+
+
+def shapiro_filter(p: np.ndarray) -> None:
+    """P_j ← P_j + (P_{j−1} − 2P_j + P_{j+1}) / 4 on the interior faces, in place (ends stay 0)."""
+    p[1:-1] += 0.25 * (p[:-2] - 2.0 * p[1:-1] + p[2:])

@@ -1,0 +1,128 @@
+"""Scene tables of the offshore wave model: ``[boussinesq]`` and ``[[wave_maker]]``.
+
+A scene with a ``[boussinesq]`` table builds the 1-D modified Boussinesq model on its own grid, from
+``x_min`` to ``x_max``; ``water_level`` probes of a scene without MPS water read its surface elevation.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import Field, ValidationInfo, field_validator, model_validator
+
+from tidemmps.scene.base import Point, SceneModel, SceneValueError, require_above_min
+
+MIN_CELLS = 8
+
+
+class BoussinesqConfig(SceneModel):
+    """``[boussinesq]``: the modified Boussinesq wave model (Madsen & Sørensen 1992), 1-D in x."""
+
+    x_min: float = Field(0.0, description="Left end wall of the wave grid [m].")
+    x_max: float = Field(20.0, description="Right end wall of the wave grid [m]; must be > x_min.")
+    cell_size: float = Field(0.05, gt=0, description="Grid spacing dx [m]; at most L/30 of the shortest wave "
+                             "of interest (L/40 keeps the phase error below 0.1 %).")
+    depth: float = Field(0.5, gt=0, description="Still-water depth h [m] where `bathymetry` is empty.")
+    bathymetry: list[Point] = Field(default_factory=list, description="Still-water depth profile [[x, h], ...] "
+                                    "[m], x increasing, h > 0; linear in between, constant beyond the ends.")
+    still_water_level: float = Field(0.0, description="Elevation z of the still-water surface [m]; water_level "
+                                     "gauges report z = still_water_level + eta.")
+    dispersion: float = Field(1.0 / 15.0, ge=0, le=0.2, description="Dispersion coefficient B [-] (1/15: "
+                              "Madsen & Sorensen 1992; 0: classical Peregrine equations).")
+    courant: float = Field(0.5, gt=0, le=1, description="sqrt(g h_max) dt / dx [-]; dt = min(time.dt, this).")
+    friction: float = Field(0.0, ge=0, description="Bottom friction coefficient f of tau_b/rho = f u|u| [-].")
+    sponge_left: float = Field(0.0, ge=0, description="Width of the absorbing layer against the left wall [m]; "
+                               "0 = a bare reflecting wall. At least 2 wavelengths absorb below 3 %.")
+    sponge_right: float = Field(0.0, ge=0, description="Width of the absorbing layer against the right wall [m].")
+    sponge_strength: float = Field(5.0, gt=0, description="eps0 of eps = eps0 omega (exp((d/Ls)^2) - 1)/(e - 1) [-].")
+    sponge_period: float = Field(0.0, ge=0, description="Period setting omega of the sponge [s]; 0 = the longest "
+                                 "wave-maker period (peak period), or the sponge crossing time of a long wave.")
+    breaking: bool = Field(False, description="Breaking eddy viscosity of Kennedy et al. (2000).")
+    breaking_onset: float = Field(0.65, gt=0, description="Onset threshold eta_t^(I) / sqrt(g h) [-].")
+    breaking_final: float = Field(0.15, gt=0, description="Final threshold eta_t^(F) / sqrt(g h) [-].")
+    breaking_mixing_length: float = Field(1.2, gt=0, description="delta_b of nu_t = B delta_b^2 D eta_t [-].")
+    corrector_iterations: int = Field(1, ge=0, le=5, description="Corrector passes of the nonlinear terms [-].")
+    filter_interval: int = Field(0, ge=0, description="Steps between 3-point Shapiro filters of P; 0 = none.")
+    tridiagonal: Literal["lapack", "taichi"] = Field("lapack", description="Solver of the implicit momentum "
+                                                     "equation: LAPACK dgttrs or a serial Taichi kernel.")
+    _check_max = field_validator("x_max")(require_above_min)
+
+    @field_validator("bathymetry")
+    @classmethod
+    def _profile(cls, value: list[list[float]], info: ValidationInfo) -> list[list[float]]:
+        if value and len(value) < 2:
+            raise ValueError("needs at least two [x, h] points")
+        for index, (x, h) in enumerate(value):
+            if h <= 0:
+                raise ValueError(f"point {index}: depth must be > 0 (got {h:g}); the model has no dry land")
+            if index and x <= value[index - 1][0]:
+                raise ValueError(f"point {index}: x must increase (got {x:g} after {value[index - 1][0]:g})")
+        return value
+
+    @model_validator(mode="after")
+    def _enough_cells(self) -> BoussinesqConfig:
+        if (self.x_max - self.x_min) / self.cell_size < MIN_CELLS:
+            raise SceneValueError("boussinesq.cell_size", f"must give at least {MIN_CELLS} cells between x_min "
+                                  f"and x_max (got {self.cell_size:g} for {self.x_max - self.x_min:g} m)")
+        if self.sponge_left + self.sponge_right >= self.x_max - self.x_min:
+            raise SceneValueError("boussinesq.sponge_right", "the sponges fill the whole wave grid")
+        if self.breaking_final >= self.breaking_onset:
+            raise SceneValueError("boussinesq.breaking_final", "must be < breaking_onset")
+        return self
+
+    def profile(self) -> list[list[float]]:
+        """(x, h) points of the still-water depth."""
+        return self.bathymetry or [[self.x_min, self.depth], [self.x_max, self.depth]]
+
+
+class _WaveMaker(SceneModel):
+    kind: str
+    x: float = Field(description="Centre of the source (solitary, initial: the crest) [m].")
+
+
+class RegularWaveMaker(_WaveMaker):
+    """``[[wave_maker]] kind = "regular"``: an internal source radiating regular waves both ways."""
+
+    kind: Literal["regular"] = Field("regular", description="Wave-maker type.")
+    height: float = Field(gt=0, description="Wave height H [m] radiated to each side.")
+    period: float = Field(gt=0, description="Wave period T [s].")
+    width: float = Field(0.4, gt=0, le=2, description="Source width delta in wavelengths: beta_s = 80/(delta L)^2 [-].")
+    ramp: float = Field(3.0, ge=0, description="Start-up ramp length in periods [-].")
+
+
+class IrregularWaveMaker(_WaveMaker):
+    """``[[wave_maker]] kind = "irregular"``: a seeded JONSWAP sea from an internal source."""
+
+    kind: Literal["irregular"] = Field("irregular", description="Wave-maker type.")
+    significant_height: float = Field(gt=0, description="H_m0 = 4 sqrt(m0) of the generated band [m].")
+    peak_period: float = Field(gt=0, description="Peak period T_p [s].")
+    gamma: float = Field(3.3, ge=1, description="Peak enhancement factor [-].")
+    seed: int = Field(0, ge=0, description="Seed of the random phases [-].")
+    components: int = Field(200, ge=1, le=5000, description="Number of frequency components [-].")
+    frequency_min: float = Field(0.5, gt=0, description="Lowest frequency of the band, in units of f_p [-].")
+    frequency_max: float = Field(2.5, gt=0, description="Highest frequency of the band, in units of f_p [-].")
+    width: float = Field(0.4, gt=0, le=2, description="Source width in peak wavelengths [-].")
+    ramp: float = Field(3.0, ge=0, description="Start-up ramp length in peak periods [-].")
+
+    @field_validator("frequency_max")
+    @classmethod
+    def _band(cls, value: float, info: ValidationInfo) -> float:
+        low = info.data.get("frequency_min")
+        if low is not None and value <= low:
+            raise ValueError(f"must be > frequency_min = {low:g} (got {value:g})")
+        return value
+
+
+class SolitaryWaveMaker(_WaveMaker):
+    """``[[wave_maker]] kind = "solitary"``: a solitary wave running towards +x, as an initial condition
+    (crest at ``x`` at t = 0, exact permanent-form discharge P = c eta) or made by a narrow source at ``x``."""
+
+    kind: Literal["solitary"] = Field("solitary", description="Wave-maker type.")
+    height: float = Field(gt=0, description="Height H [m] above the still water.")
+    generation: Literal["initial", "source"] = Field("initial", description="Initial condition or source.")
+    crest_time: float = Field(0.0, ge=0, description="Source only: when the crest leaves the source [s]; 0 = when "
+                              "the source has ramped from 0.1 % of H.")
+    width: float = Field(0.0, ge=0, description="Source only: Gaussian width 1/sqrt(beta_s) [m]; 0 = 0.3 h.")
+
+
+WaveMaker = Annotated[Union[RegularWaveMaker, IrregularWaveMaker, SolitaryWaveMaker], Field(discriminator="kind")]
