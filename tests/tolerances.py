@@ -69,3 +69,29 @@ POROUS_VOLUME_REL = 0.01
 # the pressure noise of the still water, a few percent of the release energy), and it decays.
 ENERGY_GAIN_REL = 0.05
 ENERGY_DECAY_FRACTION = 0.3  # the last 0.3 s hold less than this fraction of the release energy
+
+# --- offshore waves, the Boussinesq model (issue 5) -------------------------------------------------------------
+ANALYTIC_TABLE_ABS = 1e-5  # the dispersion CSV prints c/√(gh) to six significant digits
+PHASE_SPEED_VS_MODEL_REL = 0.005  # issue 5: measured phase speed within 0.5 % of the model relation, kh = 0.5 … 3
+SOURCE_HEIGHT_REL = 0.02  # issue 5: the internal source makes the target height within 2 %
+SPONGE_REFLECTION = 0.03  # issue 5: reflected / incident height at a sponge below 3 %
+# The gauge method itself must see a bare wall: |A_R/A_I| of a reflecting wall is 1 up to the sponge on the
+# generation side and the fit; below 0.9 the separation would be broken.
+WALL_REFLECTION_MIN = 0.9
+MASS_ROUNDOFF_REL = 1e-11  # closed basin: volume change / volume after ~10³ conservative updates in f64
+SOLITARY_HEIGHT_REL = 0.03  # issue 5: solitary wave H/h = 0.1 keeps its height within 3 % over 20 depths
+SOLITARY_CELERITY_REL = 0.01  # issue 5: ... and its celerity within 1 % of √(g (h + H))
+# The scheme is second order in Δx at fixed Courant number (centred differences, leapfrog staggering): the
+# observed order of the phase error between L/10, L/20 and L/40 must lie within ±0.5 of 2.
+PHASE_ERROR_ORDER = (1.5, 2.5)
+# Submerged bar (Beji & Battjes 1993, case A), gauges 4–7 (up-slope and crest). One common time shift, fitted at
+# gauge 4, aligns the model's source phase with the experiment's clock. What the model reaches at dx = 2 cm:
+# shape error (nRMS after each gauge's own best shift) 0.11 / 0.16 / 0.23 / 0.29 and phase lag 0 / 0.03 / 0.04 /
+# 0.07 T; the bounds below hold that with margin and fail on a lost harmonic or a wrong celerity (an
+# unshifted Peregrine-type model, B = 0, misses gauge 7 by more). Gauges 8–11 are reported, not bounded: there
+# the free harmonics reach kh ≈ 3.5, past the model's range.
+BAR_SHAPE_NRMS = 0.35
+BAR_PHASE_ERROR_PERIODS = 0.1
+# A steep solitary wave (H/h = 0.3) shoaling onto a 0.15 m shelf must trigger the breaking viscosity, which then
+# removes energy: at least this fraction of the wave energy on the grid more than the same run without breaking.
+BREAKING_ENERGY_LOSS_MIN = 0.05

@@ -18,7 +18,7 @@ SMOKE_STEPS = 5
 def test_scene_runs_a_few_steps(path):
     scene = load_scene(path)
     info = describe(scene)
-    assert info["particles"]["total"] > 0 or info["blocks"]
+    assert info["particles"]["total"] > 0 or info["blocks"] or info["waves"]
     rec = MemoryRecorder()
     sim = build_simulation(scene)
     sim.run(rec, max_steps=SMOKE_STEPS)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import BlockState, Recorder, RunInfo, Snapshot, StepStats
+from .base import BlockState, Recorder, RunInfo, Snapshot, StepStats, WaveFrame
 
 __all__ = ["MemoryRecorder"]
 
@@ -38,6 +38,8 @@ class MemoryRecorder(Recorder):
             events=tuple(snap.events),
             mound_mask=None if snap.mound_mask is None else np.array(snap.mound_mask),
             band_mask=None if snap.band_mask is None else np.array(snap.band_mask),
+            waves=None if snap.waves is None else WaveFrame(snap.waves.time, np.array(snap.waves.eta),
+                                                            np.array(snap.waves.discharge)),
         ))
 
     def close(self, status: str) -> None:
@@ -70,6 +72,11 @@ class MemoryRecorder(Recorder):
         index = [b.name for b in self.info.blocks].index(name)
         t = np.array([f.time for f in self.frames], dtype=np.float64)
         return t, np.array([getattr(f.blocks, quantity)[index] for f in self.frames], dtype=np.float64)
+
+    def wave_series(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times [s] [k], η [k, cells] m) of the Boussinesq grid over the frames."""
+        t = np.array([f.time for f in self.frames], dtype=np.float64)
+        return t, np.array([f.waves.eta for f in self.frames], dtype=np.float64)
 
     def events(self) -> list:
         """Every event of the run, in order."""

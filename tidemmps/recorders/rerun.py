@@ -158,15 +158,16 @@ class RerunRecorder(Recorder):
 
     def _log_static(self, info: RunInfo, kind: np.ndarray) -> None:
         rec = self._rec
-        rec.log("world", rr.Transform3D(scale=_Z_UP), static=True)
-        x0, x1, z0, z1 = (float(v) for v in info.domain)
-        outline = [[x0, z0], [x1, z0], [x1, z1], [x0, z1], [x0, z0]]
-        rec.log("world/domain", rr.LineStrips2D([outline], colors=[DOMAIN_COLOR]), static=True)
-
+        if info.particle_count or info.blocks:  # a wave-only run has no world to draw
+            rec.log("world", rr.Transform3D(scale=_Z_UP), static=True)
+            x0, x1, z0, z1 = (float(v) for v in info.domain)
+            outline = [[x0, z0], [x1, z0], [x1, z1], [x0, z1], [x0, z0]]
+            rec.log("world/domain", rr.LineStrips2D([outline], colors=[DOMAIN_COLOR]), static=True)
         boundary = np.flatnonzero((kind == WALL) | (kind == DUMMY))
-        colors = np.where((kind[boundary] == DUMMY)[:, None], DUMMY_COLOR, WALL_COLOR).astype(np.uint8)
-        position = np.asarray(info.initial_position, dtype=np.float32)[boundary]
-        rec.log("world/walls", rr.Points2D(position, colors=colors, radii=self._radius), static=True)
+        if len(boundary):
+            colors = np.where((kind[boundary] == DUMMY)[:, None], DUMMY_COLOR, WALL_COLOR).astype(np.uint8)
+            position = np.asarray(info.initial_position, dtype=np.float32)[boundary]
+            rec.log("world/walls", rr.Points2D(position, colors=colors, radii=self._radius), static=True)
 
         for spec in info.probes:
             if spec.component_units:
@@ -246,8 +247,10 @@ class RerunRecorder(Recorder):
         in_mound = np.zeros(len(fluid), dtype=bool) if snap.mound_mask is None else np.asarray(snap.mound_mask)[fluid]
         scale = float(info.pressure_color_max)
         water = fluid[~in_mound]
-        colors = map_scalar_to_rgb(pressure[water], 0.0, scale)
-        rec.log("world/fluid", rr.Points2D(position[water].astype(np.float32), colors=colors, radii=self._radius))
+        if len(fluid):
+            colors = map_scalar_to_rgb(pressure[water], 0.0, scale)
+            rec.log("world/fluid", rr.Points2D(position[water].astype(np.float32), colors=colors,
+                                               radii=self._radius))
         if info.mound_polygons:
             mound = fluid[in_mound]
             tint = (0.5 * map_scalar_to_rgb(pressure[mound], 0.0, scale) + 0.5 * np.array(MOUND_COLOR)).astype(np.uint8)
