@@ -40,7 +40,7 @@ def bench_resolution(resolution: int, steps: int):
     for _ in range(WARMUP_STEPS):
         sim.step()
     iterations = []
-    start = time.perf_counter()
+    t0, start = sim.time, time.perf_counter()
     for _ in range(steps):
         iterations.append(sim.step().ppe_iterations)
     wall = time.perf_counter() - start
@@ -48,7 +48,8 @@ def bench_resolution(resolution: int, steps: int):
     return {"resolution": resolution, "particle_spacing_m": L / resolution, "particles": n,
             "fluid_particles": sim.fluid.counts()["fluid"], "steps": steps, "wall_time_s": wall,
             "ms_per_step": 1e3 * wall / steps, "particle_steps_per_s": n * steps / wall,
-            "ppe_iterations_mean": float(np.mean(iterations)), "sim_time_s": sim.time}, sim
+            "ppe_iterations_mean": float(np.mean(iterations)), "sim_time_s": sim.time,
+            "dt_s": (sim.time - t0) / steps}, sim
 
 
 def _best(fn, repeats=REPEATS):
@@ -139,9 +140,11 @@ def _chart(path: Path, rows: list[dict], solvers: list[dict], exponent: float) -
 
 def run_bench(out_dir: Path, resolutions: list[int], steps: int, threads: int = 0, suite: str = "all",
               block_counts: tuple[int, ...] = (10, 100, 1000)) -> list[Path]:
-    """Run the chosen ``suite`` ("all", "mps" or "dem") and write its CSV files and charts into ``out_dir``.
+    """Run the chosen ``suite`` ("all", "mps", "dem" or "waves") and write its CSV files and charts into
+    ``out_dir``.
 
-    The DEM suite also times the finest dam break (fewer steps when the MPS suite is not run) as its baseline.
+    The DEM and wave suites also time the finest dam break (fewer steps when the MPS suite is not run) as their
+    baseline.
     """
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     runtime.init("cpu", "f64", threads)
@@ -159,7 +162,56 @@ def run_bench(out_dir: Path, resolutions: list[int], steps: int, threads: int = 
             baseline, _ = bench_resolution(finest, max(10, steps // 3))
         written += _run_dem(out_dir, block_counts, steps, baseline)
         written += _run_coupling(out_dir, [n for n in block_counts if n <= 100], steps)
+    if suite in ("all", "waves"):
+        finest = max(resolutions)
+        baseline = next((r for r in mps_rows if r["resolution"] == finest), None)
+        if baseline is None:
+            baseline, _ = bench_resolution(finest, max(10, steps // 3))
+        written += _run_waves(out_dir, steps, baseline)
     return written
+
+
+def _run_waves(out_dir: Path, steps: int, baseline: dict) -> list[Path]:
+    from tidemmps.bench_waves import bench_flume_share, bench_tridiagonal, bench_wave_steps
+
+    wave_steps = max(200, 10 * steps)
+    rows = []
+    for cells in (1_000, 10_000, 100_000):
+        for tridiagonal in ("lapack", "taichi"):
+            row = bench_wave_steps(cells, wave_steps if cells < 100_000 else wave_steps // 10, tridiagonal)
+            rows.append(row)
+            print(f"Boussinesq {row['cells']} cells ({tridiagonal}): {row['us_per_step']:.0f} us per step, "
+                  f"{row['cell_steps_per_s']:.3g} cell-steps/s", flush=True)
+    solves = bench_tridiagonal()
+    for s in solves:
+        print(f"tridiagonal {s['unknowns']} unknowns, {s['solver']}: {s['us_per_solve']:.0f} us "
+              f"({s['time_ratio_vs_lapack']:.2f}x lapack, difference {s['max_difference_vs_lapack']:.1e})")
+    share = bench_flume_share(baseline["ms_per_step"], baseline["dt_s"], wave_steps)
+    share["mps_baseline_resolution"] = baseline["resolution"]
+    print(f"flume offshore grid ({share['cells']} cells, dt {share['wave_dt_s']:.3g} s): "
+          f"{share['wave_ms_per_step']:.3f} ms per wave step = {100 * share['share_own_dt']:.3f} % of the MPS step "
+          f"at L/{baseline['resolution']} ({baseline['ms_per_step']:.1f} ms, dt {baseline['dt_s']:.2g} s) with its "
+          f"own dt, {100 * share['share_one_step_per_mps_step']:.2f} % with one wave step per MPS step", flush=True)
+    return [_write_csv(out_dir / "bench_waves.csv", rows), _write_csv(out_dir / "bench_tridiagonal.csv", solves),
+            _write_csv(out_dir / "bench_waves_flume.csv", [share]), _waves_chart(out_dir / "bench_waves.png", rows)]
+
+
+def _waves_chart(path: Path, rows: list[dict]) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for solver in ("lapack", "taichi"):
+        mine = [r for r in rows if r["tridiagonal"] == solver]
+        ax.loglog([r["cells"] for r in mine], [r["cell_steps_per_s"] for r in mine], "o-", label=solver)
+    ax.set(xlabel="cells", ylabel="cell-steps per second", title="Boussinesq model throughput")
+    ax.legend(title="tridiagonal solver")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def _run_coupling(out_dir: Path, block_counts, steps: int) -> list[Path]:

@@ -58,14 +58,16 @@ def parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--threads", type=int, default=0, help="CPU threads (default: all cores)")
     view = sub.add_parser("view", help="open a run (folder or .rrd) in the rerun viewer")
     view.add_argument("run", type=Path)
-    bench = sub.add_parser("bench", help="measure speed: dam break at several resolutions, PPE solvers, DEM blocks")
+    bench = sub.add_parser("bench", help="measure speed: dam break at several resolutions, PPE solvers, DEM blocks, "
+                           "Boussinesq waves")
     bench.add_argument("--out", type=Path, default=Path("recordings/bench"), help="folder for CSV and PNG")
     bench.add_argument("--resolutions", type=int, nargs="+", default=[20, 40, 80],
                        help="dam-break resolutions L/l0 (default 20 40 80)")
     bench.add_argument("--steps", type=int, default=60, help="timed steps per resolution after warm-up")
     bench.add_argument("--threads", type=int, default=0, help="CPU threads (default: all cores)")
-    bench.add_argument("--suite", choices=["all", "mps", "dem"], default="all",
-                       help="what to time: the MPS step and PPE solvers, the DEM blocks, or both (default)")
+    bench.add_argument("--suite", choices=["all", "mps", "dem", "waves"], default="all",
+                       help="what to time: the MPS step and PPE solvers, the DEM blocks, the Boussinesq waves, or "
+                       "all of them (default)")
     bench.add_argument("--blocks", type=int, nargs="+", default=[10, 100, 1000],
                        help="DEM bed sizes in blocks of 32 particles (default 10 100 1000)")
     return top

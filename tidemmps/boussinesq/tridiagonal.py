@@ -11,7 +11,7 @@ The matrix is diagonally dominant (|off-diagonals| sum to 2(β+1/3)h²/Δx² whi
 Thomas algorithm needs no pivoting. ``tidemmps bench --suite waves`` times both at 10⁴ unknowns.
 """
 
-from __future__ import annotations
+# no "from __future__ import annotations": Taichi reads the kernel's argument annotations at definition
 
 import numpy as np
 from scipy.linalg import lapack
