@@ -12,7 +12,9 @@ import numpy as np
 from tidemmps.boussinesq import dispersion
 from tidemmps.boussinesq.damping import sponge_profile
 from tidemmps.boussinesq.grid import WaveGrid, grid_from_profile
-from tidemmps.boussinesq.makers import SolitarySource, irregular_source, regular_source, solitary_initial
+from tidemmps.boussinesq.makers import (
+    SolitarySource, irregular_source, regular_source, solitary_celerity, solitary_initial, solitary_wavenumber,
+)
 from tidemmps.boussinesq.solver import BoussinesqSettings, BoussinesqSolver
 from tidemmps.errors import SceneError
 
@@ -77,8 +79,6 @@ def wave_sources(scene, grid: WaveGrid):
 
 def solitary_start_delay(height: float, depth: float, gravity: float) -> float:
     """Time from a source at SOLITARY_START_FRACTION of H to the crest [s]."""
-    from tidemmps.boussinesq.makers import solitary_celerity, solitary_wavenumber
-
     rate = solitary_celerity(height, depth, gravity) * solitary_wavenumber(height, depth)
     return math.acosh(math.sqrt(1.0 / SOLITARY_START_FRACTION)) / rate
 

@@ -6,7 +6,7 @@ a = D Ĝ(k) / (2 c_g) to each side, Ĝ(k) = Σ_i Δx G(x_i) cos(k (x_i − x_s))
 source on the grid), with k and c_g from the model's own dispersion relation at the source depth. So
 D = 2 a c_g / Ĝ(k). β_s = 80 / (δ L)² for a source width δ (in wavelengths L of the carrier).
 
-Every source starts with a ramp r(t) = (1 − cos(π t / t_ramp)) / 2 over t_ramp.
+Periodic sources start with a ramp r(t) = (1 − cos(π t / t_ramp)) / 2 over t_ramp.
 """
 
 from __future__ import annotations
@@ -147,15 +147,15 @@ class SolitarySource:
 
     def __init__(self, grid: WaveGrid, x: float, height: float, width: float, crest_time: float, gravity: float):
         h = grid.depth_at(x)
-        self.x, self.beta_s, self.ramp = x, 1.0 / width**2, 0.0
+        self.x, self.beta_s = x, 1.0 / width**2
         self.profile = np.exp(-self.beta_s * (grid.x - x) ** 2)
-        self.components: list[SourceComponent] = []
         self.height, self.crest_time = height, crest_time
         self.celerity = solitary_celerity(height, h, gravity)
         self._rate = self.celerity * solitary_wavenumber(height, h)
         self._scale = 2.0 * self.celerity / float(grid.cell_size * self.profile.sum())
 
     def amplitude_at(self, t: float) -> float:
+        """s(t) [m/s]."""
         return self._scale * self.height / math.cosh(self._rate * (t - self.crest_time)) ** 2
 
     def rate(self, t: float) -> np.ndarray:

@@ -122,9 +122,10 @@ class BoussinesqSolver:
         fixed = self._apply_operator(p_half) + dt * self._linear_forcing(eta)
         guess = p_half if self._previous is None else 1.5 * p_half - 0.5 * self._previous
         p_new = np.zeros_like(p_half)
+        p_mid = guess
         for _ in range(1 + self.settings.corrector_iterations):
-            p_mid = guess if _ == 0 else 0.5 * (p_half + p_new)
             p_new[1:-1] = self._solver.solve(fixed + dt * self._nonlinear_forcing(p_mid, eta))
+            p_mid = 0.5 * (p_half + p_new)
         return p_new
 
     def _apply_operator(self, p: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Literal, get_args, get_origin
 
-from pydantic import BaseModel, Field, PrivateAttr, ValidationInfo, field_validator, model_validator
+from pydantic import Field, PrivateAttr, ValidationInfo, field_validator, model_validator
 from pydantic_core import PydanticUndefined
 
 from tidemmps.scene.base import Point, SceneModel, SceneValueError, inline_toml, require_above_min, table_model
