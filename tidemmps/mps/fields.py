@@ -41,12 +41,14 @@ class MPSFields:
         self.dv = ti.Vector.field(2, float, count)          # velocity increment [m/s]
         self.p_min = ti.field(float, count)                 # p̂_i [Pa]
         self.x_build = ti.Vector.field(2, float, count)     # positions at the last neighbour build [m]
-        # PPE, matrix-free in compact rows: A p = b, A = diag − Σ offdiag
+        # PPE in compressed sparse rows: A p = b, A = diag + off-diagonal entries; row i's entries are
+        # csr_col/csr_val[row_start[i]:row_start[i + 1]] (at most row_capacity per row)
         self.diag = ti.field(float, count)                  # [1/m²]
         self.rhs = ti.field(float, count)                   # [Pa/m²]
         self.row_count = ti.field(ti.i32, count)
-        self.col = ti.field(ti.i32, (count, row_capacity))
-        self.val = ti.field(float, (count, row_capacity))   # off-diagonal entries, negative [1/m²]
+        self.row_start = ti.field(ti.i32, count + 1)
+        self.csr_col = ti.field(ti.i32, count * row_capacity)
+        self.csr_val = ti.field(float, count * row_capacity)  # off-diagonal entries, negative [1/m²]
         # Krylov / Jacobi vectors
         self.res = ti.field(float, count)
         self.zvec = ti.field(float, count)

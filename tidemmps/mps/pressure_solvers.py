@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from tidemmps import runtime
 from tidemmps.errors import SimulationError
 from tidemmps.mps import kernels_ppe as K
 
@@ -33,7 +34,11 @@ def _not_converged(name: str, iterations: int, residual: float, tolerance: float
 
 
 class ConjugateGradient:
-    """Jacobi-preconditioned conjugate gradient (Hestenes & Stiefel 1952), three fused kernels per iteration."""
+    """Jacobi-preconditioned conjugate gradient (Hestenes & Stiefel 1952).
+
+    On CPU (``runtime.LIGHT_LOOPS_SERIAL``) the whole solve is one serial kernel launch; on a GPU each iteration
+    is one launch of parallel loops.
+    """
 
     name = "cg"
 
@@ -41,6 +46,20 @@ class ConjugateGradient:
         self.tolerance, self.max_iterations = tolerance, max_iterations
 
     def solve(self, fields, x) -> SolveResult:
+        if runtime.LIGHT_LOOPS_SERIAL:
+            return self._solve_serial(fields, x)
+        return self._solve_parallel(fields, x)
+
+    def _solve_serial(self, fields, x) -> SolveResult:
+        iterations, rr, bb = K.cg_solve_serial(fields, x, self.tolerance**2, self.max_iterations)
+        iterations = int(iterations)
+        if bb == 0.0:
+            return SolveResult(0, 0.0)
+        if not math.isfinite(rr) or rr > self.tolerance**2 * bb:
+            raise _not_converged(self.name, iterations, math.sqrt(rr / bb), self.tolerance)
+        return SolveResult(iterations, math.sqrt(rr / bb))
+
+    def _solve_parallel(self, fields, x) -> SolveResult:
         rz, bb, rr = K.cg_start(fields, x)
         if bb == 0.0:
             return SolveResult(0, 0.0)

@@ -172,11 +172,9 @@ class MPSSolver:
 
         f = self.fields
         n = self.state.count
-        counts = f.row_count.to_numpy()
-        cols, vals = f.col.to_numpy(), f.val.to_numpy()
-        keep = np.arange(cols.shape[1])[None, :] < counts[:, None]
-        rows = np.repeat(np.arange(n), counts)
-        off = sparse.csr_matrix((vals[keep], (rows, cols[keep])), shape=(n, n))
+        start = f.row_start.to_numpy()
+        nnz = int(start[n])
+        off = sparse.csr_matrix((f.csr_val.to_numpy()[:nnz], f.csr_col.to_numpy()[:nnz], start), shape=(n, n))
         return (off + sparse.diags(f.diag.to_numpy())).tocsr(), f.rhs.to_numpy().copy()
 
     def prepare_pressure_system(self, dt: float) -> int:
