@@ -42,11 +42,13 @@ class MPSFields:
         self.p_min = ti.field(float, count)                 # p̂_i [Pa]
         self.x_build = ti.Vector.field(2, float, count)     # positions at the last neighbour build [m]
         # PPE in compressed sparse rows: A p = b, A = diag + off-diagonal entries; row i's entries are
-        # csr_col/csr_val[row_start[i]:row_start[i + 1]] (at most row_capacity per row)
+        # csr_col/csr_val[row_start[i]:row_start[i + 1]] (at most row_capacity per row), those with j > i first
         self.diag = ti.field(float, count)                  # [1/m²]
         self.rhs = ti.field(float, count)                   # [Pa/m²]
         self.row_count = ti.field(ti.i32, count)
         self.row_start = ti.field(ti.i32, count + 1)
+        self.upper_end = ti.field(ti.i32, count)  # row i's entries with column j > i come first, up to here
+        self.bandwidth = ti.field(ti.i32, ())     # max (j − i) over the entries
         self.csr_col = ti.field(ti.i32, count * row_capacity)
         self.csr_val = ti.field(float, count * row_capacity)  # off-diagonal entries, negative [1/m²]
         # Krylov / Jacobi vectors
@@ -55,3 +57,4 @@ class MPSFields:
         self.dir = ti.field(float, count)
         self.adir = ti.field(float, count)
         self.tmp = ti.field(float, count)
+        self.uvec = ti.field(float, count)

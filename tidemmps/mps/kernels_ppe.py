@@ -64,21 +64,26 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
             f.diag[i] = diag
             f.rhs[i] = c.gamma_r * c.rho / (dt * dt) * (f.number_density[i] - c.n0_n) / c.n0_n
     f.row_start[0] = 0
+    f.bandwidth[None] = 0
     ti.loop_config(serialize=True)
     for i in range(state.count):
         f.row_start[i + 1] = f.row_start[i] + f.row_count[i]
     for i in range(state.count):
-        if f.flag[i] == UNKNOWN:
-            m = f.row_start[i]
-            end = f.row_start[i + 1]
+        m = f.row_start[i]
+        end = f.row_start[i + 1]
+        for upper in range(2):  # the entries with j > i first, then j < i, each in neighbour order
+            if upper == 1:
+                f.upper_end[i] = m
             for k in range(nb.neighbor_count[i]):
                 j = nb.neighbors[i, k]
-                if state.kind[j] != DUMMY and f.flag[j] == UNKNOWN and m < end:
+                if (j > i) == (upper == 0) and state.kind[j] != DUMMY and f.flag[j] == UNKNOWN and m < end:
                     w = weight((state.x[j] - state.x[i]).norm(), c.re_l)
                     if w > 0.0:
                         f.csr_col[m] = j
                         f.csr_val[m] = -c.lap_coef * w
                         m += 1
+                        if upper == 0:
+                            ti.atomic_max(f.bandwidth[None], j - i)
     return unknowns
 
 
@@ -145,61 +150,87 @@ def cg_iterate(f: ti.template(), x: ti.template(), rz: float) -> ti.types.vector
 @ti.kernel
 def cg_solve_serial(f: ti.template(), x: ti.template(), tolerance_sq: float,
                     max_iterations: ti.i32) -> ti.types.vector(3, float):
-    """The whole Jacobi-preconditioned CG in one launch, on one thread (the CPU path).
+    """The whole Jacobi-preconditioned CG in one launch, on one thread, one pass over the matrix per iteration
+    (the CPU path).
 
-    On CPU the matrix-vector product is memory-bound: at 17k rows a serial product takes 0.32 ms and a 2-thread
-    one 0.41 ms (thread dispatch), and a launch per iteration costs another ~30 µs. Each iteration is two passes:
-    (1) x += α d, r −= α A d, z = r/diag with r·z and r·r; (2) A z row by row, fused with d = z + β d and
-    A d = A z + β A d (the same recurrence as the matrix product, without a third pass) and d·A d.
-    Stops when ‖r‖² ≤ tolerance² ‖b‖². Returns (iterations, ‖r‖², ‖b‖²).
+    On CPU the matrix-vector product is memory-bound (at 17k rows a serial product takes 0.32 ms, a 2-thread one
+    0.41 ms with the thread dispatch) and a launch per iteration costs ~30 µs, so one serial launch does it all.
+    The recurrences are those of Chronopoulos & Gear (1989): with u = r/diag and w = A u, γ = r·u and δ = w·u come
+    out of the same pass, β = γ/γ_old, η = δ − β² η_old (= p·A p), α = γ/η, then p = u + β p, s = w + β s
+    (= A p), x += α p, r −= α s. One fused pass per iteration does the update of row t and, B rows behind it
+    (B = the matrix bandwidth, so every neighbour is already updated), the next product of row t − B. That
+    product reads the upper entries only (A is symmetric: row k gathers a_kj u_j for j > k and scatters a_kj u_k
+    into the buffer of row j, read when the pass reaches j). Stops when ‖r‖² ≤ tolerance² ‖b‖².
+    Vectors: res = r, uvec = u, dir = p, adir = s, zvec = w, tmp = the scatter buffer. Returns (iterations, ‖r‖², ‖b‖²).
     """
-    rz = 0.0
+    n = f.count
+    bandwidth = f.bandwidth[None]
     bb = 0.0
     rr = 0.0
     ti.loop_config(serialize=True)
-    for i in range(f.count):
+    for i in range(n):
         r = f.rhs[i] - row_product(f, x, i)
         f.res[i] = r
-        z = r / f.diag[i]
-        f.zvec[i] = z
-        f.dir[i] = z
-        rz += r * z
+        f.uvec[i] = r / f.diag[i]
+        f.dir[i] = 0.0
+        f.adir[i] = 0.0
+        f.tmp[i] = 0.0
         bb += f.rhs[i] * f.rhs[i]
         rr += r * r
-    dad = 0.0
+    gamma = 0.0
+    delta = 0.0
     ti.loop_config(serialize=True)
-    for i in range(f.count):
-        ad = row_product(f, f.dir, i)
-        f.adir[i] = ad
-        dad += f.dir[i] * ad
+    for i in range(n):  # w = A u for the first iteration, full rows
+        u = f.uvec[i]
+        w = f.diag[i] * u
+        for k in range(f.row_start[i], f.row_start[i + 1]):
+            w += f.csr_val[k] * f.uvec[f.csr_col[k]]
+        f.zvec[i] = w
+        gamma += f.res[i] * u
+        delta += w * u
     iterations = 0
+    gamma_old = 1.0
+    eta_old = 1.0
     while bb > 0.0 and rr > tolerance_sq * bb and iterations < max_iterations and rr == rr:
+        beta = 0.0
+        if iterations > 0:
+            beta = gamma / gamma_old
+        eta = delta - beta * beta * eta_old
         alpha = 0.0
-        if dad > 0.0:
-            alpha = rz / dad
-        rz_new = 0.0
+        if eta > 0.0:
+            alpha = gamma / eta
         rr = 0.0
-        for i in range(f.count):
-            x[i] += alpha * f.dir[i]
-            r = f.res[i] - alpha * f.adir[i]
-            f.res[i] = r
-            z = r / f.diag[i]
-            f.zvec[i] = z
-            rz_new += r * z
-            rr += r * r
+        gamma_next = 0.0
+        delta_next = 0.0
+        for t in range(n + bandwidth):
+            if t < n:  # update row t
+                p = f.uvec[t] + beta * f.dir[t]
+                s = f.zvec[t] + beta * f.adir[t]
+                f.dir[t] = p
+                f.adir[t] = s
+                x[t] += alpha * p
+                r = f.res[t] - alpha * s
+                f.res[t] = r
+                f.uvec[t] = r / f.diag[t]
+                rr += r * r
+            k = t - bandwidth
+            if k >= 0:  # next product of row k: rows up to k + bandwidth are updated
+                u = f.uvec[k]
+                w = f.tmp[k] + f.diag[k] * u
+                f.tmp[k] = 0.0
+                for e in range(f.row_start[k], f.upper_end[k]):
+                    j = f.csr_col[e]
+                    a = f.csr_val[e]
+                    w += a * f.uvec[j]
+                    f.tmp[j] += a * u
+                f.zvec[k] = w
+                gamma_next += f.res[k] * u
+                delta_next += w * u
         iterations += 1
-        if rr > tolerance_sq * bb:
-            beta = 0.0
-            if rz > 0.0:
-                beta = rz_new / rz
-            dad = 0.0
-            for i in range(f.count):
-                d = f.zvec[i] + beta * f.dir[i]
-                ad = row_product(f, f.zvec, i) + beta * f.adir[i]
-                f.dir[i] = d
-                f.adir[i] = ad
-                dad += d * ad
-        rz = rz_new
+        gamma_old = gamma
+        eta_old = eta
+        gamma = gamma_next
+        delta = delta_next
     return ti.Vector([iterations, rr, bb])
 
 
