@@ -80,8 +80,10 @@ def test_matrix_is_positive_definite_and_identity_off_the_unknowns(system):
     assert lowest > 0
 
 
-def test_conjugate_gradient_equals_a_direct_solve(system):
-    result, x = system.solve_in_kernel(ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=10_000))
+@pytest.mark.parametrize("preconditioner", ["jacobi", "ssor"])
+def test_conjugate_gradient_equals_a_direct_solve(system, preconditioner):
+    result, x = system.solve_in_kernel(ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=10_000,
+                                                         preconditioner=preconditioner))
     assert result.residual <= CG_TOLERANCE
     assert 0 < result.iterations < system.unknowns
     assert system.relative_residual(x) == pytest.approx(result.residual, rel=SOLVER_RESIDUAL_REPORT_REL)
@@ -105,8 +107,9 @@ def test_jacobi_reaches_its_tolerance_within_the_error_it_allows(system):
 
 @pytest.mark.parametrize("make", [
     lambda: ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=3),
+    lambda: ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=3, preconditioner="ssor"),
     lambda: Jacobi(tolerance=JACOBI_TOLERANCE, max_iterations=3),
-], ids=["cg", "jacobi"])
+], ids=["cg", "cg-ssor", "jacobi"])
 def test_running_out_of_iterations_raises(system, make):
     solver = make()
     with pytest.raises(PressureSolverError, match=rf"pressure solver \({solver.name}\) did not converge: "
@@ -121,3 +124,5 @@ def test_the_scene_selects_the_solver_and_its_limits(system):
     assert isinstance(chosen, ConjugateGradient) and scene.mps.pressure_solver == "cg"
     assert chosen.tolerance == scene.mps.solver_tolerance
     assert chosen.max_iterations == scene.mps.solver_max_iterations
+    assert scene.mps.preconditioner == "auto" and chosen.preconditioner == "ssor"  # "auto" on the CPU backend
+    assert chosen.relaxation == scene.mps.ssor_relaxation

@@ -235,6 +235,96 @@ def cg_solve_serial(f: ti.template(), x: ti.template(), tolerance_sq: float,
 
 
 @ti.kernel
+def cg_solve_ssor(f: ti.template(), x: ti.template(), tolerance_sq: float, max_iterations: ti.i32,
+                  omega: float) -> ti.types.vector(3, float):
+    """CG preconditioned by symmetric successive over-relaxation (SSOR, relaxation ω), in one serial launch.
+
+    M = (D/ω + L)(D/ω)⁻¹(D/ω + U), L and U the strict lower and upper parts of A (the usual factor ω/(2 − ω)
+    scales M and changes no CG iterate, so it is left out; the matrix is symmetric, U = Lᵀ). Three passes per
+    iteration: (1) q = A z + β q (= A p, the recurrence of the product; A z from the upper entries, gathering
+    for j > i and scattering into row j's buffer, as in ``cg_solve_serial``) and p = z + β p, with p·q;
+    (2) x += α p, r −= α q with r·r, fused with the forward sweep (D/ω + L) y = r, which at row i needs r_i and
+    the y_j (j < i) computed before it; (3) the backward sweep (D/ω + U) z = (D/ω) y, rows in descending order,
+    with r·z. Each iteration reads the matrix one and a half times (Jacobi's pipelined pass: half), but at L/80
+    SSOR needs ~3.4 times fewer iterations (ω = 1.6). Vectors: res = r, zvec = z, dir = p, adir = q, tmp = y,
+    uvec = the scatter buffer. Returns (iterations, ‖r‖², ‖b‖²).
+    """
+    n = f.count
+    bb = 0.0
+    rr = 0.0
+    ti.loop_config(serialize=True)
+    for i in range(n):  # r = b − A x and the forward sweep
+        r = f.rhs[i] - row_product(f, x, i)
+        f.res[i] = r
+        y = r
+        for e in range(f.upper_end[i], f.row_start[i + 1]):
+            y -= f.csr_val[e] * f.tmp[f.csr_col[e]]
+        f.tmp[i] = y * omega / f.diag[i]
+        f.dir[i] = 0.0
+        f.adir[i] = 0.0
+        f.uvec[i] = 0.0
+        bb += f.rhs[i] * f.rhs[i]
+        rr += r * r
+    rz = 0.0
+    ti.loop_config(serialize=True)
+    for t in range(n):  # the backward sweep
+        i = n - 1 - t
+        z = f.tmp[i] * f.diag[i] / omega
+        for e in range(f.row_start[i], f.upper_end[i]):
+            z -= f.csr_val[e] * f.zvec[f.csr_col[e]]
+        z *= omega / f.diag[i]
+        f.zvec[i] = z
+        rz += f.res[i] * z
+    iterations = 0
+    beta = 0.0
+    while bb > 0.0 and rr > tolerance_sq * bb and iterations < max_iterations and rr == rr:
+        pq = 0.0
+        for i in range(n):
+            z = f.zvec[i]
+            q = f.uvec[i] + f.diag[i] * z  # the lower part arrived from the rows before (symmetric scatter)
+            f.uvec[i] = 0.0
+            for e in range(f.row_start[i], f.upper_end[i]):
+                j = f.csr_col[e]
+                a = f.csr_val[e]
+                q += a * f.zvec[j]
+                f.uvec[j] += a * z
+            p = z + beta * f.dir[i]
+            q += beta * f.adir[i]
+            f.dir[i] = p
+            f.adir[i] = q
+            pq += p * q
+        alpha = 0.0
+        if pq > 0.0:
+            alpha = rz / pq
+        rr = 0.0
+        for i in range(n):
+            x[i] += alpha * f.dir[i]
+            r = f.res[i] - alpha * f.adir[i]
+            f.res[i] = r
+            rr += r * r
+            y = r
+            for e in range(f.upper_end[i], f.row_start[i + 1]):
+                y -= f.csr_val[e] * f.tmp[f.csr_col[e]]
+            f.tmp[i] = y * omega / f.diag[i]
+        iterations += 1
+        if rr > tolerance_sq * bb:
+            rz_new = 0.0
+            for t in range(n):
+                i = n - 1 - t
+                z = f.tmp[i] * f.diag[i] / omega
+                for e in range(f.row_start[i], f.upper_end[i]):
+                    z -= f.csr_val[e] * f.zvec[f.csr_col[e]]
+                z *= omega / f.diag[i]
+                f.zvec[i] = z
+                rz_new += f.res[i] * z
+            beta = 0.0
+            if rz > 0.0:
+                beta = rz_new / rz
+            rz = rz_new
+    return ti.Vector([iterations, rr, bb])
+
+
+@ti.kernel
 def jacobi_sweep(f: ti.template(), x: ti.template(), omega: float):
     """x ← (1−ω) x + ω D⁻¹ (b − (A − D) x), through the scratch vector."""
     for i in range(f.count):

@@ -14,6 +14,9 @@ from tidemmps.errors import SimulationError
 from tidemmps.mps import kernels_ppe as K
 
 
+PRECONDITIONERS = ("jacobi", "ssor")
+
+
 class PressureSolverError(SimulationError):
     pass
 
@@ -34,25 +37,30 @@ def _not_converged(name: str, iterations: int, residual: float, tolerance: float
 
 
 class ConjugateGradient:
-    """Jacobi-preconditioned conjugate gradient (Hestenes & Stiefel 1952).
+    """Preconditioned conjugate gradient (Hestenes & Stiefel 1952), warm-started.
 
-    On CPU (``runtime.LIGHT_LOOPS_SERIAL``) the whole solve is one serial kernel launch; on a GPU each iteration
-    is one launch of parallel loops.
+    ``preconditioner``: "jacobi" (diagonal) or "ssor" (symmetric successive over-relaxation with ``relaxation``
+    ω, serial by nature, so meant for the CPU). On CPU (``runtime.LIGHT_LOOPS_SERIAL``) the whole solve is one
+    serial kernel launch; Jacobi on a GPU is one launch of parallel loops per iteration.
     """
 
     name = "cg"
 
-    def __init__(self, tolerance: float, max_iterations: int):
+    def __init__(self, tolerance: float, max_iterations: int, preconditioner: str = "jacobi",
+                 relaxation: float = 1.6):
+        if preconditioner not in PRECONDITIONERS:
+            raise ValueError(f"unknown preconditioner {preconditioner!r}; choose one of {', '.join(PRECONDITIONERS)}")
         self.tolerance, self.max_iterations = tolerance, max_iterations
+        self.preconditioner, self.relaxation = preconditioner, relaxation
 
     def solve(self, fields, x) -> SolveResult:
-        if runtime.LIGHT_LOOPS_SERIAL:
-            return self._solve_serial(fields, x)
-        return self._solve_parallel(fields, x)
-
-    def _solve_serial(self, fields, x) -> SolveResult:
-        iterations, rr, bb = K.cg_solve_serial(fields, x, self.tolerance**2, self.max_iterations)
-        iterations = int(iterations)
+        if self.preconditioner == "ssor":
+            totals = K.cg_solve_ssor(fields, x, self.tolerance**2, self.max_iterations, self.relaxation)
+        elif runtime.LIGHT_LOOPS_SERIAL:
+            totals = K.cg_solve_serial(fields, x, self.tolerance**2, self.max_iterations)
+        else:
+            return self._solve_parallel(fields, x)
+        iterations, rr, bb = int(totals[0]), float(totals[1]), float(totals[2])
         if bb == 0.0:
             return SolveResult(0, 0.0)
         if not math.isfinite(rr) or rr > self.tolerance**2 * bb:
@@ -98,9 +106,17 @@ class Jacobi:
         return SolveResult(iterations, math.sqrt(rr / bb))
 
 
-def make_pressure_solver(kind: str, tolerance: float, max_iterations: int, relaxation: float = 1.0):
+def resolve_preconditioner(name: str) -> str:
+    """"auto" → SSOR on the CPU backend (serial sweeps), Jacobi on a GPU; other names unchanged."""
+    if name == "auto":
+        return "ssor" if runtime.LIGHT_LOOPS_SERIAL else "jacobi"
+    return name
+
+
+def make_pressure_solver(kind: str, tolerance: float, max_iterations: int, relaxation: float = 1.0,
+                         preconditioner: str = "jacobi", ssor_relaxation: float = 1.6):
     if kind == "cg":
-        return ConjugateGradient(tolerance, max_iterations)
+        return ConjugateGradient(tolerance, max_iterations, resolve_preconditioner(preconditioner), ssor_relaxation)
     if kind == "jacobi":
         return Jacobi(tolerance, max_iterations, relaxation)
     raise ValueError(f"unknown pressure solver {kind!r}")

@@ -51,6 +51,8 @@ class MPSSettings:
     solver_tolerance: float = 1e-6
     solver_max_iterations: int = 5000
     jacobi_relaxation: float = 1.0
+    preconditioner: str = "jacobi"    # of the CG: "jacobi", "ssor" or "auto"
+    ssor_relaxation: float = 1.6
     reorder_interval: int = 20
     bounds: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)  # domain x_min, x_max, z_min, z_max [m]
     grid_margin: float = 0.0  # extra cell-grid extent around the domain [m] (wall layers)
@@ -85,7 +87,8 @@ class MPSSolver:
                                   NEIGHBOR_CAPACITY)
         self.fields = MPSFields(self.state.count, NEIGHBOR_CAPACITY)
         self.pressure_solver = make_pressure_solver(s.pressure_solver, s.solver_tolerance,
-                                                    s.solver_max_iterations, s.jacobi_relaxation)
+                                                    s.solver_max_iterations, s.jacobi_relaxation,
+                                                    s.preconditioner, s.ssor_relaxation)
         self._write_constants()
         # A particle has escaped when its centre passes the centre line of the first wall layer, half a spacing
         # beyond the domain edge: closer than that it is only pressed against the wall and pushed back.

@@ -110,7 +110,8 @@ def mps_settings(scene):
         collision_distance=m.collision_distance, collision_restitution=m.collision_restitution,
         clip_negative_pressure=m.clip_negative_pressure, pressure_solver=m.pressure_solver,
         solver_tolerance=m.solver_tolerance, solver_max_iterations=m.solver_max_iterations,
-        jacobi_relaxation=m.jacobi_relaxation, reorder_interval=m.reorder_interval,
+        jacobi_relaxation=m.jacobi_relaxation, preconditioner=m.preconditioner, ssor_relaxation=m.ssor_relaxation,
+        reorder_interval=m.reorder_interval,
         bounds=(d.x_min, d.x_max, d.z_min, d.z_max), grid_margin=(total + 1) * m.particle_spacing)
 
 
