@@ -31,12 +31,13 @@ WARMUP_STEPS = 20
 REPEATS = 3
 
 
-def _dam_break(resolution: int):
-    return load_scene(default_scene_path(), [f"mps.particle_spacing={L / resolution!r}"])
+def _dam_break(resolution: int, preconditioner: str = "jacobi"):
+    return load_scene(default_scene_path(), [f"mps.particle_spacing={L / resolution!r}",
+                                             f'mps.preconditioner="{preconditioner}"'])
 
 
-def bench_resolution(resolution: int, steps: int):
-    sim = build_simulation(_dam_break(resolution))
+def bench_resolution(resolution: int, steps: int, preconditioner: str = "jacobi"):
+    sim = build_simulation(_dam_break(resolution, preconditioner))
     for _ in range(WARMUP_STEPS):
         sim.step()
     iterations = []
@@ -45,7 +46,8 @@ def bench_resolution(resolution: int, steps: int):
         iterations.append(sim.step().ppe_iterations)
     wall = time.perf_counter() - start
     n = sim.fluid.state.count
-    return {"resolution": resolution, "particle_spacing_m": L / resolution, "particles": n,
+    return {"resolution": resolution, "preconditioner": preconditioner, "particle_spacing_m": L / resolution,
+            "particles": n,
             "fluid_particles": sim.fluid.counts()["fluid"], "steps": steps, "wall_time_s": wall,
             "ms_per_step": 1e3 * wall / steps, "particle_steps_per_s": n * steps / wall,
             "ppe_iterations_mean": float(np.mean(iterations)), "sim_time_s": sim.time,
@@ -77,6 +79,14 @@ def bench_pressure_solvers(sim) -> list[dict]:
 
     t_ti, result = _best(taichi_cg)
     p_ti = solver.state.p.to_numpy()
+    ssor = ConjugateGradient(tol, solver.settings.solver_max_iterations, "ssor", solver.settings.ssor_relaxation)
+
+    def taichi_cg_ssor():
+        solver.state.p.fill(0.0)
+        return ssor.solve(solver.fields, solver.state.p)
+
+    t_ssor, result_ssor = _best(taichi_cg_ssor)
+    p_ssor = solver.state.p.to_numpy()
     inv_diag = 1.0 / A.diagonal()
     M = linalg.LinearOperator(A.shape, matvec=lambda r: inv_diag * r)
     counter = []
@@ -96,7 +106,7 @@ def bench_pressure_solvers(sim) -> list[dict]:
                 "error_vs_direct_rel": float(np.linalg.norm(p - p_lu) / scale)}
 
     return [row("taichi_cg", t_ti, p_ti, result.iterations), row("scipy_cg", t_sp, p_sp, len(counter)),
-            row("scipy_spsolve", t_lu, p_lu, 0)]
+            row("scipy_spsolve", t_lu, p_lu, 0), row("taichi_cg_ssor", t_ssor, p_ssor, result_ssor.iterations)]
 
 
 def _write_csv(path: Path, rows: list[dict]) -> Path:
@@ -271,6 +281,11 @@ def _run_mps(out_dir: Path, resolutions: list[int], steps: int) -> tuple[list[di
         print(f"L/{resolution}: {row['particles']} particles, {row['ms_per_step']:.1f} ms/step, "
               f"{row['particle_steps_per_s']:.0f} particle-steps/s, {row['ppe_iterations_mean']:.0f} PPE iterations",
               flush=True)
+    finest = rows[-1]["resolution"]
+    ssor_row, _ = bench_resolution(finest, steps, "ssor")
+    print(f"L/{finest} with the SSOR preconditioner: {ssor_row['ms_per_step']:.1f} ms/step, "
+          f"{ssor_row['particle_steps_per_s']:.0f} particle-steps/s, {ssor_row['ppe_iterations_mean']:.0f} PPE "
+          "iterations", flush=True)
     solvers = bench_pressure_solvers(sim)
     for s in solvers:
         print(f"PPE {s['solver']}: {s['time_s'] * 1e3:.1f} ms, {s['iterations']} iterations, "
@@ -279,5 +294,7 @@ def _run_mps(out_dir: Path, resolutions: list[int], steps: int) -> tuple[list[di
     print(f"time per step grows as N^{exponent:.2f}")
     for r in rows:
         r["scaling_exponent"] = exponent
-    return rows, [_write_csv(out_dir / "bench_mps.csv", rows), _write_csv(out_dir / "bench_ppe.csv", solvers),
+    ssor_row["scaling_exponent"] = exponent
+    return rows, [_write_csv(out_dir / "bench_mps.csv", rows + [ssor_row]),
+                  _write_csv(out_dir / "bench_ppe.csv", solvers),
                   _chart(out_dir / "bench.png", rows, solvers, exponent)]
