@@ -13,22 +13,22 @@ Timing starts after warm-up steps (the Taichi kernel compiles on its first call)
 from __future__ import annotations
 
 import time
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
 from tidemmps.boussinesq.build import wave_model
 from tidemmps.boussinesq.tridiagonal import LapackTridiagonal, TaichiTridiagonal
 from tidemmps.scene import load_scene
-from tidemmps.scenes import __file__ as _scenes_init
 
 WARMUP_STEPS = 20
 FLUME_LENGTH, FLUME_CELL, FLUME_DEPTH = 30.0, 0.05, 0.6
 
 
 def _scene(overrides):
-    from pathlib import Path
-
-    return load_scene(Path(_scenes_init).parent / "regular_waves_flat.toml", overrides)
+    """The shipped ``regular_waves_flat`` scene with ``--set``-style overrides."""
+    return load_scene(Path(str(resources.files("tidemmps.scenes") / "regular_waves_flat.toml")), overrides)
 
 
 def bench_wave_steps(cells: int, steps: int, tridiagonal: str) -> dict:
