@@ -80,10 +80,20 @@ def test_matrix_is_positive_definite_and_identity_off_the_unknowns(system):
     assert lowest > 0
 
 
-@pytest.mark.parametrize("preconditioner", ["jacobi", "ssor"])
-def test_conjugate_gradient_equals_a_direct_solve(system, preconditioner):
-    result, x = system.solve_in_kernel(ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=10_000,
-                                                         preconditioner=preconditioner))
+class ParallelConjugateGradient(ConjugateGradient):
+    """The GPU path (one launch of parallel loops per iteration), run on the CPU so that it stays tested."""
+
+    def solve(self, fields, x):
+        return self._solve_parallel(fields, x)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=10_000),
+    lambda: ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=10_000, preconditioner="ssor"),
+    lambda: ParallelConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=10_000),
+], ids=["jacobi-serial", "ssor-serial", "jacobi-parallel"])
+def test_conjugate_gradient_equals_a_direct_solve(system, make):
+    result, x = system.solve_in_kernel(make())
     assert result.residual <= CG_TOLERANCE
     assert 0 < result.iterations < system.unknowns
     assert system.relative_residual(x) == pytest.approx(result.residual, rel=SOLVER_RESIDUAL_REPORT_REL)
