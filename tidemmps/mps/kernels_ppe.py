@@ -48,6 +48,7 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
             f.diag[i] = 1.0
             f.rhs[i] = 0.0
             state.p[i] = 0.0
+            state.p_solve[i] = 0.0
         else:
             unknowns += 1
             diag = c.alpha_c * c.rho / (dt * dt)
@@ -349,7 +350,20 @@ def residual_norms(f: ti.template(), x: ti.template()) -> ti.types.vector(2, flo
 
 
 @ti.kernel
-def clip_negative(state: ti.template()):
+def extrapolate_start(state: ti.template()):
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.count):
-        state.p[i] = ti.max(state.p[i], 0.0)
+        p = state.p_solve[i]
+        state.p_solve[i] = 2.0 * p - state.p_previous[i]
+        state.p_previous[i] = p
+
+
+@ti.kernel
+def publish_pressure(state: ti.template(), clip: ti.i32):
+    """p = the solution p_solve, negative values set to 0 when ``clip``."""
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for i in range(state.count):
+        p = state.p_solve[i]
+        if clip:
+            p = ti.max(p, 0.0)
+        state.p[i] = p

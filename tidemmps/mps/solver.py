@@ -134,10 +134,10 @@ class MPSSolver:
         s, st, nb, f = self.settings, self.state, self.neighbors, self.fields
         if self.steps > 0 and self.steps % s.reorder_interval == 0:
             self._rebuild_neighbors(reorder=True)
+        P.extrapolate_start(st)
         self.prepare_pressure_system(dt)
-        result = self.pressure_solver.solve(f, st.p)
-        if s.clip_negative_pressure:
-            P.clip_negative(st)
+        result = self.pressure_solver.solve(f, st.p_solve)  # warm-started from the previous solution
+        P.publish_pressure(st, int(s.clip_negative_pressure))
         E.compute_minimum_pressure(st, nb, f)
         E.correct(st, nb, f, dt)
         self.steps += 1
