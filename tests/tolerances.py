@@ -70,7 +70,7 @@ POROUS_VOLUME_REL = 0.01
 ENERGY_GAIN_REL = 0.05
 # The last 0.3 s hold less than this fraction of the release energy. After the first swing the block is driven
 # by the still water's pressure noise (±20 N/m on a 16 N/m weight): runs that differ only at round-off level
-# (mps.solver_tolerance 1e-6, 1e-7, 1e-8; two CG recurrences) measured 0.10, 0.15, 0.19 and 0.34, so this bound
+# (mps.solver_tolerance 1e-6, 1e-7, 1e-8; CG recurrences and warm starts) measured 0.10-0.34, so this bound
 # sits above that noise floor; a block that does not decay at all reads about 1.
 ENERGY_DECAY_FRACTION = 0.5
 

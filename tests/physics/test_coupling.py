@@ -53,8 +53,8 @@ def submerged():
 
 
 @pytest.mark.xfail(strict=True, reason="known defect, measured over t = 0.5-2 s: consistent F_z / rho g V = "
-                   "1.024, 1.023, 1.010 (r_elb = 4 l0) and 1.015, 1.022, 0.999 (r_elb = 2 l0) for the 8x4, 12x6, "
-                   "6x4 blocks (earlier CG path: 1.027, 1.020, 1.013 and 1.013, 1.019, 1.006); the pressure difference across a block is 1-3 % above rho g H although the far-field "
+                   "1.028, 1.026, 1.011 (r_elb = 4 l0) and 1.019, 1.021, 0.999 (r_elb = 2 l0) for the 8x4, 12x6, "
+                   "6x4 blocks (worst 2.4-2.8 % on other CG paths); the pressure difference across a block is 1-3 % above rho g H although the far-field "
                    "gradient is within 0.2 % (docs/coupling.md)")
 def test_consistent_mode_gives_the_buoyancy_of_a_fixed_submerged_block(submerged):
     worst = max(np.abs(consistent - 1.0).max() for _, consistent in submerged.values())
@@ -92,8 +92,8 @@ def water_level_beside(frame, shape_index, recorder, spacing):
 
 
 @pytest.mark.xfail(strict=True, reason="known defect, measured: over t = 2-2.5 s the 500 kg/m3 block floats with a "
-                   "draft of 23.8 mm against 20.0 mm below the water beside it (9.5 % of its height; 5 % asked; "
-                   "24.5 mm on the earlier CG path). "
+                   "draft of 24.3 mm against 20.0 mm below the water beside it (10.6 % of its height; 5 % asked; "
+                   "23.8-24.5 mm on other CG paths). "
                    "With coupling.drag_reaction = false it floats at 19.6 mm: the reaction of the overlap drag of "
                    "water passing down through its emerged, porous part pushes it down (docs/coupling.md)")
 def test_light_block_floats_at_its_equilibrium_draft(still_water):

@@ -27,8 +27,8 @@ def _after_settling(rec, name):
 
 
 @pytest.mark.xfail(strict=True, reason="known defect, measured: the time-mean still-water pressure depends on the "
-                   "particle trajectory, which round-off changes: over t = 0.5-1 s p_bottom / rho g d = 1.030 and "
-                   "p_mid 1.052 with the default solver (the 2 % are missed); other solver paths read 1.001-1.046 "
+                   "particle trajectory, which round-off changes: over t = 0.5-1 s p_bottom / rho g d = 1.012 and "
+                   "p_mid 1.021 with the default solver (mid misses the 2 %); other solver paths read 1.001-1.046 "
                    "(bottom) and 1.017-1.089 (mid); over 0.5-2 s 1.014-1.069 and 1.027-1.105, rising (docs/mps.md)")
 def test_pressure_at_depth_is_hydrostatic(tank):
     scene, _, rec = tank
