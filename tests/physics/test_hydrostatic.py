@@ -45,8 +45,10 @@ def test_pressure_at_depth_is_hydrostatic(tank):
         assert abs(p.mean() - expected) / expected < tol.HYDROSTATIC_PRESSURE_REL, (probe.name, p.mean(), expected)
 
 
-@pytest.mark.xfail(strict=True, reason="known defect, measured: the still-water level at l0 = 5 mm rises by "
-                   "0.4 l0 between the two halves of t = 0.5-1 s (0.2031 -> 0.2052 m); KO96 surface particles spread")
+@pytest.mark.xfail(strict=True, reason="known defect, measured: over t = 0.5-1 s the still-water level at "
+                   "l0 = 5 mm sits 1.15 l0 above the fill height (1 l0 allowed) and rises 0.19 l0 between the two "
+                   "halves (0.2053 -> 0.2062 m) with the default solver; 0.07-0.44 l0 of rise on other round-off "
+                   "paths (0.2031 -> 0.2052 m before the CG rewrite); KO96 surface particles spread")
 def test_free_surface_does_not_drift(tank):
     scene, _, rec = tank
     t, level = _after_settling(rec, "level")
