@@ -31,15 +31,20 @@ def _scene(overrides):
     return load_scene(Path(str(resources.files("tidemmps.scenes") / "regular_waves_flat.toml")), overrides)
 
 
-def bench_wave_steps(cells: int, steps: int, tridiagonal: str) -> dict:
-    scene = _scene([f"boussinesq.cell_size={52.0 / cells}", f"boussinesq.tridiagonal=\"{tridiagonal}\""])
-    solver = wave_model(scene)
+def _timed_steps(solver, steps: int) -> float:
+    """Wall time [s] of ``steps`` steps after WARMUP_STEPS untimed ones."""
     for _ in range(WARMUP_STEPS):
         solver.step()
     start = time.perf_counter()
     for _ in range(steps):
         solver.step()
-    wall = time.perf_counter() - start
+    return time.perf_counter() - start
+
+
+def bench_wave_steps(cells: int, steps: int, tridiagonal: str) -> dict:
+    scene = _scene([f"boussinesq.cell_size={52.0 / cells}", f"boussinesq.tridiagonal=\"{tridiagonal}\""])
+    solver = wave_model(scene)
+    wall = _timed_steps(solver, steps)
     return {"cells": solver.grid.cells, "tridiagonal": tridiagonal, "steps": steps, "wall_time_s": wall,
             "us_per_step": 1e6 * wall / steps, "cell_steps_per_s": solver.grid.cells * steps / wall}
 
@@ -83,12 +88,7 @@ def bench_flume_share(mps_ms_per_step: float, mps_dt: float, steps: int) -> dict
                     "wave_maker[0].x=12.0", "wave_maker[0].height=0.15",
                     *(f"probe[{i}].x={20.0 + 2.0 * i}" for i in range(4))])
     solver = wave_model(scene)
-    for _ in range(WARMUP_STEPS):
-        solver.step()
-    start = time.perf_counter()
-    for _ in range(steps):
-        solver.step()
-    ms_per_step = 1e3 * (time.perf_counter() - start) / steps
+    ms_per_step = 1e3 * _timed_steps(solver, steps) / steps
     per_mps_step = ms_per_step * min(1.0, mps_dt / solver.dt)
     return {"cells": solver.grid.cells, "wave_dt_s": solver.dt, "wave_ms_per_step": ms_per_step,
             "mps_ms_per_step": mps_ms_per_step, "mps_dt_s": mps_dt,

@@ -235,6 +235,26 @@ def cg_solve_serial(f: ti.template(), x: ti.template(), tolerance_sq: float,
     return ti.Vector([iterations, rr, bb])
 
 
+@ti.func
+def ssor_forward_row(f: ti.template(), i, r, omega):
+    """Row i of the forward sweep (D/ω + L) y = r: y_i from r_i and the y_j (j < i) already in ``tmp``."""
+    y = r
+    for e in range(f.upper_end[i], f.row_start[i + 1]):
+        y -= f.csr_val[e] * f.tmp[f.csr_col[e]]
+    f.tmp[i] = y * omega / f.diag[i]
+
+
+@ti.func
+def ssor_backward_row(f: ti.template(), i, omega):
+    """Row i of the backward sweep (D/ω + U) z = (D/ω) y: z_i from y_i and the z_j (j > i) in ``zvec``; returns z_i."""
+    z = f.tmp[i] * f.diag[i] / omega
+    for e in range(f.row_start[i], f.upper_end[i]):
+        z -= f.csr_val[e] * f.zvec[f.csr_col[e]]
+    z *= omega / f.diag[i]
+    f.zvec[i] = z
+    return z
+
+
 @ti.kernel
 def cg_solve_ssor(f: ti.template(), x: ti.template(), tolerance_sq: float, max_iterations: ti.i32,
                   omega: float) -> ti.types.vector(3, float):
@@ -257,10 +277,7 @@ def cg_solve_ssor(f: ti.template(), x: ti.template(), tolerance_sq: float, max_i
     for i in range(n):  # r = b − A x and the forward sweep
         r = f.rhs[i] - row_product(f, x, i)
         f.res[i] = r
-        y = r
-        for e in range(f.upper_end[i], f.row_start[i + 1]):
-            y -= f.csr_val[e] * f.tmp[f.csr_col[e]]
-        f.tmp[i] = y * omega / f.diag[i]
+        ssor_forward_row(f, i, r, omega)
         f.dir[i] = 0.0
         f.adir[i] = 0.0
         f.uvec[i] = 0.0
@@ -270,12 +287,7 @@ def cg_solve_ssor(f: ti.template(), x: ti.template(), tolerance_sq: float, max_i
     ti.loop_config(serialize=True)
     for t in range(n):  # the backward sweep
         i = n - 1 - t
-        z = f.tmp[i] * f.diag[i] / omega
-        for e in range(f.row_start[i], f.upper_end[i]):
-            z -= f.csr_val[e] * f.zvec[f.csr_col[e]]
-        z *= omega / f.diag[i]
-        f.zvec[i] = z
-        rz += f.res[i] * z
+        rz += f.res[i] * ssor_backward_row(f, i, omega)
     iterations = 0
     beta = 0.0
     while bb > 0.0 and rr > tolerance_sq * bb and iterations < max_iterations and rr == rr:
@@ -303,21 +315,13 @@ def cg_solve_ssor(f: ti.template(), x: ti.template(), tolerance_sq: float, max_i
             r = f.res[i] - alpha * f.adir[i]
             f.res[i] = r
             rr += r * r
-            y = r
-            for e in range(f.upper_end[i], f.row_start[i + 1]):
-                y -= f.csr_val[e] * f.tmp[f.csr_col[e]]
-            f.tmp[i] = y * omega / f.diag[i]
+            ssor_forward_row(f, i, r, omega)
         iterations += 1
         if rr > tolerance_sq * bb:
             rz_new = 0.0
             for t in range(n):
                 i = n - 1 - t
-                z = f.tmp[i] * f.diag[i] / omega
-                for e in range(f.row_start[i], f.upper_end[i]):
-                    z -= f.csr_val[e] * f.zvec[f.csr_col[e]]
-                z *= omega / f.diag[i]
-                f.zvec[i] = z
-                rz_new += f.res[i] * z
+                rz_new += f.res[i] * ssor_backward_row(f, i, omega)
             beta = 0.0
             if rz > 0.0:
                 beta = rz_new / rz
