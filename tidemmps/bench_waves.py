@@ -54,8 +54,7 @@ def bench_tridiagonal(unknowns: int = 10_000, repeats: int = 200) -> list[dict]:
     from scipy.linalg import solve_banded
 
     solver = wave_model(_scene([f"boussinesq.cell_size={52.0 / (unknowns + 1)}"]))
-    lower, upper = solver._lower[1:], solver._upper[:-1]
-    diagonal = solver._diagonal + solver.dt * np.asarray(solver.settings.sponge)[1:-1]
+    lower, diagonal, upper = solver.momentum_matrix()
     rhs = np.random.default_rng(0).standard_normal(len(diagonal))
     lapack, taichi = LapackTridiagonal(lower, diagonal, upper), TaichiTridiagonal(lower, diagonal, upper)
     bands = np.zeros((3, len(diagonal)))

@@ -2,16 +2,13 @@
 stability guard before a run (exit 2) and the unphysical-motion stop during one (exit 3)."""
 
 import json
-import os
-import subprocess
-import sys
 
 import h5py
 import numpy as np
 import pytest
 
 from tests.conftest import REPO
-from tests.unit.test_cli_and_recordings import tidemmps
+from tests.unit.test_cli_and_recordings import tidemmps, verify_rrd
 
 DROP = REPO / "scenes" / "block_drop.toml"
 INCLINE = REPO / "scenes" / "block_on_incline.toml"
@@ -78,9 +75,7 @@ def test_rerun_recording_holds_block_entities(drop_dir):
     from rerun.chunk import RrdReader
 
     rrd = drop_dir / "run.rrd"
-    verify = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(rrd)], capture_output=True,
-                            text=True, env={**os.environ, "CI": "1"}, timeout=120)
-    assert verify.returncode == 0, verify.stderr
+    verify_rrd(rrd)
     reader = RrdReader(rrd)
     paths = set(reader.store().schema().entity_paths())
     for entity in ("/world/blocks/block", "/world/blocks/block/outline", "/world/blocks/block/particles",

@@ -14,6 +14,13 @@ from tests.conftest import REPO
 TANK = REPO / "scenes" / "hydrostatic_tank.toml"
 
 
+def verify_rrd(path) -> None:
+    """``rerun rrd verify`` accepts the recording at ``path``."""
+    verify = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(path)], capture_output=True,
+                            text=True, env={**os.environ, "CI": "1"}, timeout=120)
+    assert verify.returncode == 0, verify.stderr
+
+
 def tidemmps(*args, cwd=None):
     env = {**os.environ, "CI": "1", "TI_SKIP_VERSION_CHECK": "ON"}
     return subprocess.run([sys.executable, "-m", "tidemmps", *map(str, args)], capture_output=True, text=True,
@@ -76,9 +83,7 @@ def test_rerun_recording_verifies_and_holds_the_entities(run_dir):
     from rerun.chunk import RrdReader
 
     rrd = run_dir / "run.rrd"
-    verify = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(rrd)], capture_output=True,
-                            text=True, env={**os.environ, "CI": "1"}, timeout=120)
-    assert verify.returncode == 0, verify.stderr
+    verify_rrd(rrd)
     paths = set(RrdReader(rrd).store().schema().entity_paths())
     for entity in ("/world/fluid", "/world/walls", "/world/domain", "/probes/p_bottom", "/probes/u_mid",
                    "/solver/ppe_iterations", "/solver/ppe_residual", "/solver/dt", "/solver/max_speed",

@@ -2,16 +2,13 @@
 /waves to HDF5 and waves/eta to rerun, and bad wave tables are refused with one line and exit status 2."""
 
 import json
-import os
-import subprocess
-import sys
 
 import h5py
 import numpy as np
 import pytest
 
 from tests.conftest import REPO
-from tests.unit.test_cli_and_recordings import tidemmps
+from tests.unit.test_cli_and_recordings import tidemmps, verify_rrd
 
 SOLITARY = REPO / "scenes" / "solitary_wave.toml"
 
@@ -54,9 +51,7 @@ def test_rerun_recording_holds_the_wave_entities(solitary_dir):
     from rerun.chunk import RrdReader
 
     rrd = solitary_dir / "run.rrd"
-    verify = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(rrd)], capture_output=True,
-                            text=True, env={**os.environ, "CI": "1"}, timeout=120)
-    assert verify.returncode == 0, verify.stderr
+    verify_rrd(rrd)
     paths = set(RrdReader(rrd).store().schema().entity_paths())
     for entity in ("/waves", "/waves/eta", "/waves/bed", "/waves/still_water", "/waves/gauges",
                    "/probes/x12h", "/solver/wave_max_elevation", "/solver/dt"):

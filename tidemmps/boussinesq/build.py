@@ -15,7 +15,7 @@ from tidemmps.boussinesq.grid import WaveGrid, grid_from_profile
 from tidemmps.boussinesq.makers import (
     SolitarySource, irregular_source, regular_source, solitary_celerity, solitary_initial, solitary_wavenumber,
 )
-from tidemmps.boussinesq.solver import BoussinesqSettings, BoussinesqSolver
+from tidemmps.boussinesq.solver import BoussinesqSettings, BoussinesqSolver, stable_time_step
 from tidemmps.errors import SceneError
 
 # A solitary source starts when sech²(K c (t − t_c)) = 1e-3, i.e. K c t_c = arccosh(√1000).
@@ -102,7 +102,7 @@ def describe_wave_model(scene) -> dict:
     b, g = scene.boussinesq, scene.physics.gravity
     grid = wave_grid(scene)
     h_max = float(grid.depth.max())
-    dt = min(scene.time.dt, b.courant * grid.cell_size / math.sqrt(g * h_max))
+    dt = stable_time_step(grid, b.courant, scene.time.dt, g)
     makers = []
     for m in scene.wave_maker:
         period = maker_period(m)

@@ -50,13 +50,18 @@ class BoussinesqSettings:
     still_water_level: float = 0.0    # z of the still-water surface [m]
 
 
+def stable_time_step(grid: WaveGrid, courant: float, dt_max: float, gravity: float) -> float:
+    """Δt = min(dt_max, courant Δx / √(g h_max)) [s]."""
+    return min(dt_max, courant * grid.cell_size / math.sqrt(gravity * float(grid.depth.max())))
+
+
 class BoussinesqSolver:
     """Advances η and P on ``grid`` by fixed steps ``dt``; ``sources`` add mass (wave makers)."""
 
     def __init__(self, grid: WaveGrid, settings: BoussinesqSettings, sources=(), eta=None, discharge=None):
         self.grid, self.settings, self.sources = grid, settings, list(sources)
-        g, dx = settings.gravity, grid.cell_size
-        self.dt = min(settings.dt_max, settings.courant * dx / math.sqrt(g * float(grid.depth.max())))
+        g = settings.gravity
+        self.dt = stable_time_step(grid, settings.courant, settings.dt_max, g)
         n = grid.cells
         self.eta = np.zeros(n) if eta is None else np.array(eta, dtype=np.float64)
         self.discharge = np.zeros(n + 1) if discharge is None else np.array(discharge, dtype=np.float64)
@@ -80,14 +85,18 @@ class BoussinesqSolver:
         self._b = h * self._slope / 3.0                   # (1/3) h h_x
         self._eta_xxx = s.beta * s.gravity * h**3 / dx**3
         self._eta_xx = 2.0 * s.beta * s.gravity * h**2 * self._slope / (2.0 * dx**2)
-        lower = -self._a / dx**2 + self._b / (2.0 * dx)  # coefficient of P_{j−1}
-        upper = -self._a / dx**2 - self._b / (2.0 * dx)  # coefficient of P_{j+1}
-        sponge = np.zeros_like(h) if s.sponge is None else np.asarray(s.sponge, dtype=np.float64)[1:-1]
-        self._lower, self._upper = lower, upper
+        self._lower = -self._a / dx**2 + self._b / (2.0 * dx)  # coefficient of P_{j−1}
+        self._upper = -self._a / dx**2 - self._b / (2.0 * dx)  # coefficient of P_{j+1}
         self._diagonal = 1.0 + 2.0 * self._a / dx**2
         if s.tridiagonal not in SOLVERS:
             raise ValueError(f"unknown tridiagonal solver {s.tridiagonal!r}; choose one of {', '.join(SOLVERS)}")
-        self._solver = SOLVERS[s.tridiagonal](lower[1:], self._diagonal + dt * sponge, upper[:-1])
+        self._solver = SOLVERS[s.tridiagonal](*self.momentum_matrix())
+
+    def momentum_matrix(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(sub-, main, super-diagonal) of 𝓛 + Δt ε on the interior faces: the matrix each step solves."""
+        s, h = self.settings, self._h_faces
+        sponge = np.zeros_like(h) if s.sponge is None else np.asarray(s.sponge, dtype=np.float64)[1:-1]
+        return self._lower[1:], self._diagonal + self.dt * sponge, self._upper[:-1]
 
     # --- the algorithm ---------------------------------------------------------------------------------------
     def step(self) -> WaveFrame:

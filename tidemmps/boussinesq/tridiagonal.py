@@ -55,12 +55,9 @@ class TaichiTridiagonal:
         self._out = np.zeros(n)
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        _thomas(self._sub, self._cprime, self._inverse, np.ascontiguousarray(rhs, dtype=np.float64), self._out)
+        _thomas_kernel()(self._sub, self._cprime, self._inverse, np.ascontiguousarray(rhs, dtype=np.float64),
+                         self._out)
         return self._out.copy()
-
-
-def _thomas(sub, cprime, inverse, rhs, out):
-    _thomas_kernel()(sub, cprime, inverse, rhs, out)
 
 
 _KERNEL = None

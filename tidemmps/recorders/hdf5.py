@@ -182,7 +182,7 @@ class HDF5Recorder(Recorder):
         discharge = _series(waves, "discharge", (len(spec.x_faces),), np.float64, "m^2/s")
         discharge.attrs["description"] = "line discharge P at the faces /waves/x_faces, half a step after /waves/time"
 
-    def _write_blocks(self, f: h5py.File, snap: Snapshot) -> None:
+    def _write_blocks(self, snap: Snapshot) -> None:
         info, state = self._info, snap.blocks
         if state is None:
             raise ValueError("snapshot has no block state but the run has blocks")
@@ -224,7 +224,7 @@ class HDF5Recorder(Recorder):
         for event in snap.events:
             _append_event(f["probes"][event.probe]["events"], event)
         if info.blocks:
-            self._write_blocks(f, snap)
+            self._write_blocks(snap)
         if info.waves is not None:
             if snap.waves is None:
                 raise ValueError("snapshot has no wave state but the run has a wave model")
