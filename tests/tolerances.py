@@ -54,14 +54,14 @@ SYMMETRIC_SPIN_REL = 1e-8
 
 # --- blocks in water, permeable mound (issue 4) ---------------------------------------------------------------
 BUOYANCY_CONSISTENT_REL = 0.02  # issue 4: F_z of a fixed submerged block = ρ g V, consistent mode
-# What the consistent mode reaches at l0 = 1 cm today (max 2.7 %, strict xfail above), kept as a regression bound.
-BUOYANCY_CONSISTENT_REACHED_REL = 0.04
 BUOYANCY_PAPER_REL = 0.05  # issue 4: paper mode F_z / ρ g V = (H + r_elb) / H
 # The MPS pressure settles in about 0.3 s after the start from p = 0; forces are averaged from then on, over
 # 1.5 s: the tank's slowest sloshing modes (period ~0.7 s) move a block's 0.25 s-mean buoyancy by ±3-5 %.
 SETTLING_TIME = 0.5  # [s]
 FLOATING_DRAFT_REL = 0.05  # issue 4: equilibrium draft within 5 % of the block height
-# Water level convention as in issue 2: the p = 0 line runs through the centres of the surface particles.
+# Water level convention as in issue 2: the p = 0 line runs through the centres of the surface particles. The
+# draft is the mean draft (the depth of the bottom face's midpoint): the block rolls by a few degrees in the
+# still water's pressure noise, which lowers its lowest corner by (W/2) sin θ without any sinkage.
 SEEPAGE_HEAD_LOSS_REL = 0.10  # issue 4: head loss through the duct vs the drag law's integral
 # Volume from the mean number density of interior particles; the PPE keeps n within a fraction of a percent of n0.
 POROUS_VOLUME_REL = 0.01

@@ -26,10 +26,6 @@ def _after_settling(rec, name):
     return t[keep], v[keep, 0]
 
 
-@pytest.mark.xfail(strict=True, reason="known defect, measured: the time-mean still-water pressure depends on the "
-                   "particle trajectory, which round-off changes: over t = 0.5-1 s p_bottom / rho g d = 1.012 and "
-                   "p_mid 1.021 with the default solver (mid misses the 2 %); other solver paths read 1.001-1.046 "
-                   "(bottom) and 1.017-1.089 (mid); over 0.5-2 s 1.014-1.069 and 1.027-1.105, rising (docs/mps.md)")
 def test_pressure_at_depth_is_hydrostatic(tank):
     scene, _, rec = tank
     # Depth is measured from the Dirichlet line p = 0: the centres of the top particle row, half a spacing
@@ -45,10 +41,6 @@ def test_pressure_at_depth_is_hydrostatic(tank):
         assert abs(p.mean() - expected) / expected < tol.HYDROSTATIC_PRESSURE_REL, (probe.name, p.mean(), expected)
 
 
-@pytest.mark.xfail(strict=True, reason="known defect, measured: over t = 0.5-1 s the still-water level at "
-                   "l0 = 5 mm sits 1.15 l0 above the fill height (1 l0 allowed) and rises 0.19 l0 between the two "
-                   "halves (0.2053 -> 0.2062 m) with the default solver; 0.07-0.44 l0 of rise on other round-off "
-                   "paths (0.2031 -> 0.2052 m before the CG rewrite); KO96 surface particles spread")
 def test_free_surface_does_not_drift(tank):
     scene, _, rec = tank
     t, level = _after_settling(rec, "level")

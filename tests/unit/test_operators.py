@@ -206,11 +206,12 @@ def test_laplacian_of_a_quadratic_is_exact_in_the_interior(ko96_box, field, lapl
 
 
 # --- pressure gradient ----------------------------------------------------------------------------------
-def run_correction(b: Prepared, p: np.ndarray) -> np.ndarray:
-    """Write p, run p̂ and the correction from zero velocity; return Δu of every particle and restore the state."""
+def run_correction(b: Prepared, p: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
+    """Write p (and positions x, default the lattice), run p̂ and the correction from zero velocity; return Δu
+    of every particle and restore the state."""
     s = b.solver
     try:
-        s.state.x.from_numpy(b.x)
+        s.state.x.from_numpy(b.x if x is None else x)
         s.state.v.fill(0.0)
         s.state.p.from_numpy(p)
         E.compute_minimum_pressure(s.state, s.neighbors, s.fields)
@@ -220,11 +221,13 @@ def run_correction(b: Prepared, p: np.ndarray) -> np.ndarray:
         b.restore()
 
 
-def host_velocity_change(b: Prepared, p: np.ndarray, cmps: bool) -> np.ndarray:
-    """−Δt/ρ ⟨∇p⟩_i for fluid particles by physics.md §1.2 (KO96 with p̂) or §2.1 (CMPS), on the host."""
+def host_velocity_change(b: Prepared, p: np.ndarray, cmps: bool, x: np.ndarray | None = None) -> np.ndarray:
+    """−Δt/ρ ⟨∇p⟩_i for fluid particles by physics.md §1.2 (KO96 with p̂) or §2.1 (CMPS), on the host, with
+    the gradient correction of §2.5 (M⁻¹ for the d/n0 normalisation) where the scene asks for it."""
     cn = b.solver.const_n
+    x = b.x if x is None else x
     non_dummy = b.kind != DUMMY
-    i, j, d = pairs_within(b.x, cn.re)
+    i, j, d = pairs_within(x, cn.re)
     keep = non_dummy[j]
     i, j, d = i[keep], j[keep], d[keep]
     p_min = p.copy()
@@ -232,11 +235,18 @@ def host_velocity_change(b: Prepared, p: np.ndarray, cmps: bool) -> np.ndarray:
     dp = p[j] - p_min[i]
     if cmps:
         dp = p[i] + p[j] - p_min[i] - p_min[j]
-    rij = b.x[j] - b.x[i]
-    terms = (dp * weight(d, cn.re) / d**2)[:, None] * rij
-    grad = np.zeros_like(b.x)
+    rij = x[j] - x[i]
+    w = weight(d, cn.re)
+    terms = (dp * w / d**2)[:, None] * rij
+    grad = np.zeros_like(x)
     np.add.at(grad, i, terms)
-    dv = -DT / DENSITY * (2.0 / cn.n0) * grad
+    scaled = (2.0 / cn.n0) * grad
+    if b.solver.settings.gradient_correction:
+        moment = np.zeros((len(x), 2, 2))
+        np.add.at(moment, i, (w / d**2)[:, None, None] * rij[:, :, None] * rij[:, None, :])
+        corrected = (b.flag == UNKNOWN) & (np.linalg.det(moment) > E.GC_MIN_DETERMINANT * (0.5 * cn.n0) ** 2)
+        scaled[corrected] = np.linalg.solve(moment[corrected], grad[corrected][:, :, None])[:, :, 0]
+    dv = -DT / DENSITY * scaled
     dv[b.kind != FLUID] = 0.0
     return dv
 
@@ -278,6 +288,49 @@ def test_ko96_gradient_of_a_linear_field_is_exact(ko96_box):
     np.testing.assert_array_equal(dv[~fluid], 0.0)
 
 
+JITTER = 0.1  # [l0] random displacement of every fluid particle: well inside the Verlet skin (0.3 l0)
+
+
+def jittered(b: Prepared, rng) -> np.ndarray:
+    x = b.x.copy()
+    fluid = b.kind == FLUID
+    x[fluid] += JITTER * SPACING * rng.uniform(-1.0, 1.0, (fluid.sum(), 2))
+    return x
+
+
+def test_corrected_gradient_equals_the_documented_formula_on_disordered_particles(ko96_box):
+    rng = np.random.default_rng(SEED)
+    x = jittered(ko96_box, rng)
+    p = 1e4 * (x[:, 0] ** 2 + 2 * x[:, 1] ** 2 + x[:, 0] * x[:, 1]) + 50.0 * rng.standard_normal(len(x))
+    dv = run_correction(ko96_box, p, x)
+    expected = host_velocity_change(ko96_box, p, cmps=False, x=x)
+    np.testing.assert_allclose(dv, expected, rtol=0, atol=HOST_KERNEL_REL * np.abs(expected).max())
+
+
+STRAIN = np.array([[1.06, 0.04], [0.0, 0.97]])  # an affine map of the whole box: stretch and shear
+
+
+def test_corrected_gradient_of_a_linear_field_is_exact_on_strained_particles(ko96_box):
+    """Khayyer & Gotoh (2011), physics.md §2.5. Mapping every particle by one affine map keeps each neighbourhood
+    point-symmetric (so the p̂ term Σ r w / r² still vanishes) but makes it anisotropic: the plain d/n0
+    normalisation then errs for a linear field, and M⁻¹ with M = Σ w r⊗r / r² is exact."""
+    b = ko96_box
+    assert b.solver.settings.gradient_correction
+    x = b.x @ STRAIN.T
+    fluid = b.kind == FLUID
+    dv = run_correction(b, linear_pressure(x), x)
+    expected = -DT / DENSITY * LINEAR_GRADIENT
+    scale = np.abs(expected).max()
+    np.testing.assert_allclose(dv[fluid], np.broadcast_to(expected, dv[fluid].shape), rtol=0,
+                               atol=LATTICE_EXACT_REL * scale)
+    b.solver.fields.const[None].gc = 0
+    try:
+        plain = run_correction(b, linear_pressure(x), x)
+    finally:
+        b.solver.fields.const[None].gc = 1
+    assert np.abs(plain[fluid] - expected).max() > 0.02 * scale
+
+
 @pytest.fixture(scope="module")
 def cmps_box() -> Prepared:
     if "cmps" not in _prepared:
@@ -303,3 +356,37 @@ def test_cmps_gradient_of_a_linear_field_vanishes_in_the_interior(cmps_box):
     assert interior.sum() > 1000
     np.testing.assert_allclose(dv[interior], 0.0, rtol=0, atol=LATTICE_EXACT_REL * scale)
     assert np.abs(dv[near_wall]).max() > LATTICE_EXACT_REL * scale  # well above round-off: ~0.5 scale
+
+
+# --- mixed source (Tanaka & Masunaga 2010) ------------------------------------------------------------------
+DIVERGENCE = (0.6, 0.3)  # [1/s] u = (a (x − x_c), b (z − z_c)): ∇·u = a + b
+
+
+def test_mixed_source_is_the_velocity_divergence_plus_the_weighted_density_deviation():
+    """physics.md §2.7 with n* in the density term: b_i = ρ/Δt [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i],
+    the divergence by the MPS operator (d/n0) Σ (u_j − u_i)·r_ij w / r² at r*, u*; exact in the interior for a
+    linear field on the (very slightly strained) lattice."""
+    gamma = 0.03
+    scene = enclosed_box_scene("ko96")
+    scene = scene.model_copy(update={"mps": scene.mps.model_copy(update={"source": "mixed", "density_weight": gamma})})
+    solver = build_simulation(scene).fluid
+    x = solver.state.x.to_numpy()
+    kind = solver.state.kind.to_numpy()
+    v = np.zeros_like(x)
+    fluid = kind == FLUID
+    v[fluid] = np.array(DIVERGENCE) * (x[fluid] - 0.5 * BOX)
+    solver.state.v.from_numpy(v)
+    solver.prepare_pressure_system(DT)
+    x, v = solver.state.x.to_numpy(), solver.state.v.to_numpy()
+    flag, n = solver.fields.flag.to_numpy(), solver.fields.number_density.to_numpy()
+    _, b = solver.assembled_system()
+    cn = solver.const_n
+    i, j, d = pairs_within(x, cn.re)
+    div = np.zeros(len(x))
+    np.add.at(div, i, np.einsum("ij,ij->i", v[j] - v[i], x[j] - x[i]) * weight(d, cn.re) / d**2)
+    div *= 2.0 / cn.n0
+    rows = flag == UNKNOWN
+    expected = DENSITY / DT * (gamma * (n - cn.n0) / cn.n0 / DT - (1.0 - gamma) * div)
+    np.testing.assert_allclose(b[rows], expected[rows], rtol=0, atol=HOST_KERNEL_REL * np.abs(expected[rows]).max())
+    interior = rows & fluid & (np.abs(x - 0.5 * BOX).max(axis=1) < 0.5 * BOX - 4 * SPACING)
+    np.testing.assert_allclose(div[interior], sum(DIVERGENCE), rtol=1e-2)

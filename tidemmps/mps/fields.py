@@ -21,10 +21,13 @@ MPSConstants = ti.types.struct(
     gravity=ti.types.vector(2, float),  # [m/s²]
     alpha_c=float,   # artificial compressibility [1/Pa]
     gamma_r=float,   # source relaxation [-]
+    mixed=ti.i32,    # 1: Tanaka & Masunaga (2010) mixed source (velocity divergence + gamma_m density deviation)
+    gamma_m=float,   # weight of the density deviation in the mixed source [-]
     coll_dist=float,  # collision distance [m]
     coll_e=float,    # collision restitution [-]
     clip_negative=ti.i32,
     cmps=ti.i32,     # 1: Khayyer–Gotoh (2008) antisymmetric gradient; 0: Koshizuka et al. (1998)
+    gc=ti.i32,       # 1: gradient correction matrix (Khayyer & Gotoh 2011) for particles below the surface
 )
 
 

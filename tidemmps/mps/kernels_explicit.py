@@ -9,7 +9,11 @@ import taichi as ti
 
 from tidemmps import runtime
 
-from tidemmps.mps.operators import DUMMY, FLUID, weight
+from tidemmps.mps.operators import DUMMY, FLUID, UNKNOWN, weight
+
+# det M against the full lattice's (n0/2)²; below it the gradient stays uncorrected. 0.25 let one particle of
+# the dam break's far-wall jet escape the 5L-high domain; 0.5 and 0.8 did not, and 0.5 kept the still tank best.
+GC_MIN_DETERMINANT = 0.5
 
 
 @ti.kernel
@@ -86,6 +90,7 @@ def correct(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
         f.dv[i] = ti.Vector([0.0, 0.0])
         if state.kind[i] == FLUID:
             grad = ti.Vector([0.0, 0.0])
+            moment = ti.Matrix([[0.0, 0.0], [0.0, 0.0]])
             for k in range(nb.neighbor_count[i]):
                 j = nb.neighbors[i, k]
                 if state.kind[j] != DUMMY:
@@ -96,8 +101,16 @@ def correct(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
                         dp = state.p[j] - f.p_min[i]
                         if c.cmps:
                             dp = state.p[i] + state.p[j] - f.p_min[i] - f.p_min[j]
-                        grad += dp / r2 * d * weight(r, c.re_n)
-            f.dv[i] = -dt / c.rho * (2.0 / c.n0_n) * grad
+                        w = weight(r, c.re_n)
+                        grad += dp / r2 * d * w
+                        moment += w / r2 * d.outer_product(d)
+            # GC: M⁻¹ Σ … with M = Σ w r⊗r/r² is exact for linear fields on any arrangement; on the lattice
+            # M = (n0/d) I, the plain normalisation. Kept plain on the surface and where M is near singular.
+            scaled = (2.0 / c.n0_n) * grad
+            half = 0.5 * c.n0_n
+            if c.gc and f.flag[i] == UNKNOWN and moment.determinant() > GC_MIN_DETERMINANT * half * half:
+                scaled = moment.inverse() @ grad
+            f.dv[i] = -dt / c.rho * scaled
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.count):
         if state.kind[i] == FLUID:

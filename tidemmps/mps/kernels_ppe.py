@@ -33,6 +33,20 @@ def compute_number_density(state: ti.template(), nb: ti.template(), f: ti.templa
             f.flag[i] = UNKNOWN
 
 
+@ti.func
+def divergence(state: ti.template(), nb: ti.template(), c: ti.template(), i):
+    """⟨∇·u⟩_i = (d/n0) Σ_j (u_j − u_i)·r_ij w(r_ij, re_n) / r_ij² over all neighbours (physics.md §1.2)."""
+    div = 0.0
+    for k in range(nb.neighbor_count[i]):
+        j = nb.neighbors[i, k]
+        d = state.x[j] - state.x[i]
+        r2 = d.dot(d)
+        w = weight(ti.sqrt(r2), c.re_n)
+        if w > 0.0:
+            div += (state.v[j] - state.v[i]).dot(d) * w / r2
+    return 2.0 / c.n0_n * div
+
+
 @ti.kernel
 def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float) -> ti.i32:
     """Fill diag, rhs and the compressed off-diagonal rows; zero the pressure of non-unknown rows.
@@ -63,7 +77,11 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
                             m += 1
             f.row_count[i] = m
             f.diag[i] = diag
-            f.rhs[i] = c.gamma_r * c.rho / (dt * dt) * (f.number_density[i] - c.n0_n) / c.n0_n
+            deviation = (f.number_density[i] - c.n0_n) / c.n0_n
+            if c.mixed:
+                f.rhs[i] = c.rho / dt * (c.gamma_m * deviation / dt - (1.0 - c.gamma_m) * divergence(state, nb, c, i))
+            else:
+                f.rhs[i] = c.gamma_r * c.rho / (dt * dt) * deviation
     f.row_start[0] = 0
     f.bandwidth[None] = 0
     ti.loop_config(serialize=True)

@@ -43,7 +43,10 @@ class MPSSettings:
     gravity: float = 9.81
     compressibility: float = 0.45e-9
     source_relaxation: float = 0.2
+    source: str = "density"          # PPE source: "density" (KO96) or "mixed" (Tanaka & Masunaga 2010)
+    density_weight: float = 0.01     # gamma of the mixed source
     gradient: str = "ko96"
+    gradient_correction: bool = True
     collision_distance: float = 0.5
     collision_restitution: float = 0.2
     clip_negative_pressure: bool = True
@@ -109,10 +112,12 @@ class MPSSolver:
         c[None].rho, c[None].nu = s.density, s.viscosity
         c[None].gravity = ti.Vector([0.0, -s.gravity])
         c[None].alpha_c, c[None].gamma_r = s.compressibility, s.source_relaxation
+        c[None].mixed, c[None].gamma_m = int(s.source == "mixed"), s.density_weight
         c[None].coll_dist = s.collision_distance * s.particle_spacing
         c[None].coll_e = s.collision_restitution
         c[None].clip_negative = int(s.clip_negative_pressure)
         c[None].cmps = int(s.gradient == "cmps")
+        c[None].gc = int(s.gradient_correction)
 
     # --- neighbours -------------------------------------------------------------------------------------
     def _rebuild_neighbors(self, reorder: bool = False) -> None:

@@ -106,7 +106,8 @@ def mps_settings(scene):
     return MPSSettings(
         particle_spacing=m.particle_spacing, radius_density=m.radius_density, radius_laplacian=m.radius_laplacian,
         surface_threshold=m.surface_threshold, density=ph.density, viscosity=ph.viscosity, gravity=ph.gravity,
-        compressibility=m.compressibility, source_relaxation=m.source_relaxation, gradient=m.gradient,
+        compressibility=m.compressibility, source_relaxation=m.source_relaxation, source=m.source,
+        density_weight=m.density_weight, gradient=m.gradient, gradient_correction=m.gradient_correction,
         collision_distance=m.collision_distance, collision_restitution=m.collision_restitution,
         clip_negative_pressure=m.clip_negative_pressure, pressure_solver=m.pressure_solver,
         solver_tolerance=m.solver_tolerance, solver_max_iterations=m.solver_max_iterations,

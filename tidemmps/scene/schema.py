@@ -119,9 +119,18 @@ class MPSConfig(SceneModel):
     source_relaxation: float = Field(
         0.2, gt=0, le=1, description="gamma_r multiplying the number-density source term [-] (0.2: Koshizuka-group teaching code; 1: KO96, noisier)."
     )
+    source: Literal["density", "mixed"] = Field(
+        "density", description="PPE source: 'density' (KO96 number-density deviation times source_relaxation) or "
+        "'mixed' (Tanaka & Masunaga 2010: velocity divergence plus density_weight times the deviation).")
+    density_weight: float = Field(
+        0.01, gt=0, le=1, description="gamma [-] of the mixed source: weight of the number-density deviation "
+        "against the velocity divergence (Tanaka & Masunaga 2010 use 0.01-0.05).")
     gradient: Literal["ko96", "cmps"] = Field(
         "ko96", description="Pressure gradient: 'ko96' (KO98 p-hat form) or 'cmps' (Khayyer & Gotoh 2008; see docs/mps.md)."
     )
+    gradient_correction: bool = Field(
+        True, description="Multiply the pressure gradient by the correction matrix of Khayyer & Gotoh (2011), "
+        "exact for linear pressure on disordered particles (below the free surface only).")
     collision_distance: float = Field(
         0.5, ge=0, lt=1, description="Collision model distance as a fraction of l0 [-]; 0 disables it."
     )
