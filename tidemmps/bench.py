@@ -1,6 +1,7 @@
 """``tidemmps bench``: speed of the MPS step, of the PPE solvers and of the DEM blocks, as CSV and PNG charts.
 
-1. The shipped dam break at several resolutions L/l0: particle count (fluid + wall + dummy), steps, wall time,
+1. The shipped dam break at several resolutions L/l0, with the default solver (SSOR-CG on the CPU), and the
+   finest again with the Jacobi-CG: particle count (fluid + wall + dummy), steps, wall time,
    particle-steps per second and mean PPE iterations, over ``steps`` steps after a warm-up (compilation and the
    first, cold-started pressure solves are outside the timed region).
 2. The same assembled PPE (the finest resolution, after the warm-up) solved to the same relative tolerance from
@@ -22,7 +23,7 @@ import numpy as np
 
 from tidemmps import runtime
 from tidemmps.cli import default_scene_path
-from tidemmps.mps.pressure_solvers import ConjugateGradient
+from tidemmps.mps.pressure_solvers import ConjugateGradient, resolve_preconditioner
 from tidemmps.scene import load_scene
 from tidemmps.scene.build import build_simulation
 
@@ -31,12 +32,12 @@ WARMUP_STEPS = 20
 REPEATS = 3
 
 
-def _dam_break(resolution: int, preconditioner: str = "jacobi"):
+def _dam_break(resolution: int, preconditioner: str = "auto"):
     return load_scene(default_scene_path(), [f"mps.particle_spacing={L / resolution!r}",
                                              f'mps.preconditioner="{preconditioner}"'])
 
 
-def bench_resolution(resolution: int, steps: int, preconditioner: str = "jacobi"):
+def bench_resolution(resolution: int, steps: int, preconditioner: str = "auto"):
     sim = build_simulation(_dam_break(resolution, preconditioner))
     for _ in range(WARMUP_STEPS):
         sim.step()
@@ -46,7 +47,7 @@ def bench_resolution(resolution: int, steps: int, preconditioner: str = "jacobi"
         iterations.append(sim.step().ppe_iterations)
     wall = time.perf_counter() - start
     n = sim.fluid.state.count
-    return {"resolution": resolution, "preconditioner": preconditioner, "particle_spacing_m": L / resolution,
+    return {"resolution": resolution, "preconditioner": resolve_preconditioner(preconditioner), "particle_spacing_m": L / resolution,
             "particles": n,
             "fluid_particles": sim.fluid.counts()["fluid"], "steps": steps, "wall_time_s": wall,
             "ms_per_step": 1e3 * wall / steps, "particle_steps_per_s": n * steps / wall,
@@ -282,9 +283,9 @@ def _run_mps(out_dir: Path, resolutions: list[int], steps: int) -> tuple[list[di
               f"{row['particle_steps_per_s']:.0f} particle-steps/s, {row['ppe_iterations_mean']:.0f} PPE iterations",
               flush=True)
     finest = rows[-1]["resolution"]
-    ssor_row, _ = bench_resolution(finest, steps, "ssor")
-    print(f"L/{finest} with the SSOR preconditioner: {ssor_row['ms_per_step']:.1f} ms/step, "
-          f"{ssor_row['particle_steps_per_s']:.0f} particle-steps/s, {ssor_row['ppe_iterations_mean']:.0f} PPE "
+    jacobi_row, _ = bench_resolution(finest, steps, "jacobi")
+    print(f"L/{finest} with the Jacobi preconditioner: {jacobi_row['ms_per_step']:.1f} ms/step, "
+          f"{jacobi_row['particle_steps_per_s']:.0f} particle-steps/s, {jacobi_row['ppe_iterations_mean']:.0f} PPE "
           "iterations", flush=True)
     solvers = bench_pressure_solvers(sim)
     for s in solvers:
@@ -294,7 +295,7 @@ def _run_mps(out_dir: Path, resolutions: list[int], steps: int) -> tuple[list[di
     print(f"time per step grows as N^{exponent:.2f}")
     for r in rows:
         r["scaling_exponent"] = exponent
-    ssor_row["scaling_exponent"] = exponent
-    return rows, [_write_csv(out_dir / "bench_mps.csv", rows + [ssor_row]),
+    jacobi_row["scaling_exponent"] = exponent
+    return rows, [_write_csv(out_dir / "bench_mps.csv", rows + [jacobi_row]),
                   _write_csv(out_dir / "bench_ppe.csv", solvers),
                   _chart(out_dir / "bench.png", rows, solvers, exponent)]

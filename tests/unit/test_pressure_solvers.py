@@ -134,5 +134,5 @@ def test_the_scene_selects_the_solver_and_its_limits(system):
     assert isinstance(chosen, ConjugateGradient) and scene.mps.pressure_solver == "cg"
     assert chosen.tolerance == scene.mps.solver_tolerance
     assert chosen.max_iterations == scene.mps.solver_max_iterations
-    assert scene.mps.preconditioner == chosen.preconditioner == "jacobi"
+    assert scene.mps.preconditioner == "auto" and chosen.preconditioner == "ssor"  # SSOR on the CPU backend
     assert chosen.relaxation == scene.mps.ssor_relaxation

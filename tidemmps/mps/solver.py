@@ -54,7 +54,7 @@ class MPSSettings:
     solver_tolerance: float = 1e-6
     solver_max_iterations: int = 5000
     jacobi_relaxation: float = 1.0
-    preconditioner: str = "jacobi"    # of the CG: "jacobi", "ssor" or "auto"
+    preconditioner: str = "auto"    # of the CG: "jacobi", "ssor" or "auto" (ssor on CPU, jacobi on GPU)
     ssor_relaxation: float = 1.6
     reorder_interval: int = 20
     bounds: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)  # domain x_min, x_max, z_min, z_max [m]

@@ -108,9 +108,9 @@ class MPSConfig(SceneModel):
     solver_max_iterations: int = Field(5000, ge=1, description="Iteration limit of the pressure solver [-].")
     jacobi_relaxation: float = Field(1.0, gt=0, le=1, description="Damping factor omega of the Jacobi update [-].")
     preconditioner: Literal["jacobi", "ssor", "auto"] = Field(
-        "jacobi", description="Preconditioner of the CG: 'jacobi' (diagonal), 'ssor' (symmetric SOR, serial: for "
-        "the CPU; ~3.4x fewer iterations, see docs/mps.md before relying on it), 'auto' = ssor on the CPU "
-        "backend, jacobi on a GPU.")
+        "auto", description="Preconditioner of the CG: 'jacobi' (diagonal), 'ssor' (symmetric SOR, serial: "
+        "~3.4x fewer iterations, ~15 % faster steps on the CPU), 'auto' = ssor on the CPU backend, jacobi on a GPU "
+        "(docs/mps.md).")
     ssor_relaxation: float = Field(1.6, gt=0, lt=2, description="Relaxation omega of the SSOR preconditioner [-] "
                                    "(1.5-1.7 took the fewest iterations at L/80).")
     compressibility: float = Field(
