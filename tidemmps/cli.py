@@ -121,6 +121,9 @@ def _print_fluid(info: dict) -> None:
     print(f"  dt_max = {info['dt_max_s']:.3g} s; at the free-fall speed {info['reference_speed_m_s']:.3g} m/s: "
           f"dt = {info['dt_at_reference_speed_s']:.3g} s, Courant {info['courant_at_dt']:.3g} "
           f"(at dt_max {info['courant_at_dt_max']:.3g}), viscous number {info['viscous_number_at_dt']:.3g}")
+    wave = info["gravity_wave_number_at_dt_max"]
+    print(f"  gravity-wave number dt_max sqrt(g H)/l0 = {wave:.3g}" + (
+        "  WARNING: above 0.3; runs have gone unstable from 0.56 on, lower time.dt (docs/mps.md)" if wave > 0.3 else ""))
     print(f"  pressure solver {info['pressure_solver']}, tolerance {info['solver_tolerance']:g}")
 
 

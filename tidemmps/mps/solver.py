@@ -154,7 +154,8 @@ class MPSSolver:
         if bad > 0 or not np.isfinite(vmax):
             raise SimulationError(
                 f"non-finite velocity or position in {int(bad)} fluid particles at step {self.steps}; "
-                "lower time.dt or time.courant")
+                "lower time.dt (keep the gravity-wave number dt sqrt(g H)/l0 below 0.3, see tidemmps check) or "
+                "time.courant")
         if out > 0:
             host = self.state.to_host()
             fluid = host["kind"] == FLUID
@@ -166,7 +167,8 @@ class MPSSolver:
             where = p[outside][0]
             raise SimulationError(
                 f"{int(out)} fluid particles left the domain at step {self.steps} (first at x={where[0]:.4g} m, "
-                f"z={where[1]:.4g} m); enlarge [domain] or close it with walls, or lower time.courant")
+                f"z={where[1]:.4g} m); enlarge [domain] or close it with walls, or lower time.dt (keep the gravity-wave "
+                "number dt sqrt(g H)/l0 below 0.3, see tidemmps check) or time.courant")
         return float(vmax)
 
     # --- introspection ---------------------------------------------------------------------------------
