@@ -53,6 +53,7 @@ def submerged():
 
 
 def test_consistent_mode_gives_the_buoyancy_of_a_fixed_submerged_block(submerged):
+    print({band: np.round(r[1], 4).tolist() for band, r in submerged.items()})
     worst = max(np.abs(consistent - 1.0).max() for _, consistent in submerged.values())
     assert worst < tol.BUOYANCY_CONSISTENT_REL, {band: r[1] for band, r in submerged.items()}
 
@@ -98,6 +99,7 @@ def test_light_block_floats_at_its_equilibrium_draft(still_water):
             # mean draft: the depth of the bottom face's midpoint (the block rolls a few degrees, see tolerances)
             bottom_mid = frame.blocks.position[index] + rotation(frame.blocks.angle[index]) @ [0.0, -0.5 * height]
             drafts.append(water_level_beside(frame, index, recorder, L0) - bottom_mid[1])
+    print(f"floating block: mean draft {np.mean(drafts) * 1e3:.2f} mm against {expected * 1e3:.2f} mm")
     assert abs(np.mean(drafts) - expected) < tol.FLOATING_DRAFT_REL * height, (np.mean(drafts), expected)
 
 
@@ -160,6 +162,7 @@ def test_seepage_through_a_permeable_duct_matches_the_drag_law():
     u = velocity[quasi_steady, 0]
     head_loss = (left[quasi_steady, 0] - right[quasi_steady, 0]).mean()
     predicted = (k * length * np.abs(u) * u).mean() / scene.physics.gravity  # ∫ K|u|u dx / g along the duct
+    print(f"seepage: head loss {head_loss:.4f} m, drag-law integral {predicted:.4f} m, ratio {predicted / head_loss:.3f}")
     assert head_loss > 0.1 and u.mean() > 0.05  # a real flow under a real head
     assert abs(predicted / head_loss - 1.0) < tol.SEEPAGE_HEAD_LOSS_REL, (predicted, head_loss)
 
@@ -181,6 +184,7 @@ def test_dam_break_flows_through_the_permeable_layer_and_keeps_its_volume():
             densities.append(fluid.fields.number_density.to_numpy()[interior].mean())
             inside_counts.append(simulation.mound.inside_mask().sum())
     volume = n0 / np.array(densities)  # volume relative to the initial lattice, from the mean number density
+    print(f"porous dam break: volume {volume.min():.4f}-{volume.max():.4f} of the initial")
     assert np.abs(volume - 1.0).max() < tol.POROUS_VOLUME_REL, (volume.min(), volume.max())
     host = fluid.state.to_host()
     water = host["position"][host["kind"] == 0]
@@ -194,6 +198,7 @@ def test_dam_break_pushes_a_free_block_downstream_and_stays_stable():
     scene = load_named_scene("dam_break_block")
     simulation, recorder = run_in_memory(scene)
     t, position = recorder.block_series("block", "position")
+    print(f"dam break block: moved {position[-1, 0] - position[0, 0]:.3f} m downstream")
     assert position[-1, 0] - position[0, 0] > 0.08  # moved downstream by more than its own width
     assert np.isfinite(position).all()
     host = simulation.fluid.state.to_host()

@@ -40,9 +40,10 @@ def test_front_position_matches_martin_moyce(record):
     assert record["front_max_error"] < tol.DAM_BREAK_FRONT_REL, record["front_error"]
 
 
-@pytest.mark.xfail(strict=True, reason="not reached, measured at L/40: with the front's shift dT = 0.2 the column "
-                   "height error is 2.5-9 % for tau <= 2.5 and 13-21 % for tau = 2.7-3.1 (the model column drains "
-                   "too slowly late); unshifted it is 13.6 %, and the front then errs by 21 %")
+@pytest.mark.xfail(strict=True, reason="not reached, measured at L/40 (GC, SSOR-CG): with the front's shift dT = 0.2 "
+                   "the column height error is 2.5-7.7 % for tau <= 2.0 but 9.3-15.8 % for tau = 2.2-2.7 (the model "
+                   "column drains too slowly late); unshifted 9.8 % while the front then errs by 21 %; L/80 gives "
+                   "17.5 % (so not the resolution), the mixed source 13.8 % (docs/mps.md)")
 def test_column_height_matches_martin_moyce(record):
     assert len(record["height_tau"]) >= 10
     assert record["height_max_error"] < tol.DAM_BREAK_HEIGHT_REL, record["height_error"]
