@@ -47,8 +47,8 @@ def bench_resolution(resolution: int, steps: int, preconditioner: str = "auto"):
         iterations.append(sim.step().ppe_iterations)
     wall = time.perf_counter() - start
     n = sim.fluid.state.count
-    return {"resolution": resolution, "preconditioner": resolve_preconditioner(preconditioner), "particle_spacing_m": L / resolution,
-            "particles": n,
+    return {"resolution": resolution, "preconditioner": resolve_preconditioner(preconditioner),
+            "particle_spacing_m": L / resolution, "particles": n,
             "fluid_particles": sim.fluid.counts()["fluid"], "steps": steps, "wall_time_s": wall,
             "ms_per_step": 1e3 * wall / steps, "particle_steps_per_s": n * steps / wall,
             "ppe_iterations_mean": float(np.mean(iterations)), "sim_time_s": sim.time,

@@ -83,7 +83,8 @@ def compute_minimum_pressure(state: ti.template(), nb: ti.template(), f: ti.temp
 def correct(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float):
     """u' = −(Δt/ρ)⟨∇p⟩ at r*; uⁿ⁺¹ = u* + u', rⁿ⁺¹ = r* + Δt u' (fluid only).
 
-    ⟨∇p⟩_i = (d/n0) Σ (p_j − p̂_i) r_ij w / r² (KO98), or with (p_i + p_j − p̂_i − p̂_j) (CMPS, Khayyer & Gotoh 2008).
+    ⟨∇p⟩_i = (d/n0) Σ (p_j − p̂_i) r_ij w / r² (KO98), or with (p_i + p_j − p̂_i − p̂_j) (CMPS, Khayyer & Gotoh 2008);
+    with the gradient correction (Khayyer & Gotoh 2011) M⁻¹ Σ … instead of (d/n0) Σ … below the free surface.
     """
     c = f.const[None]
     for i in range(state.count):

@@ -5,6 +5,9 @@ PPE row i (fluid or wall, not surface), Koshizuka & Oka (1996) with artificial c
 
     Σ_j a w_ij (p_i − p_j) + (α_c ρ/Δt²) p_i = γ_r (ρ/Δt²) (n*_i − n0)/n0,      a = 2d/(λ n0_l)
 
+or, with the mixed source of Tanaka & Masunaga (2010) (physics.md §2.7, n* in place of nᵏ, docs/mps.md),
+right-hand side (ρ/Δt) [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i].
+
 Surface neighbours enter with p_j = 0 (their coupling stays on the diagonal); dummy neighbours are dropped.
 Rows of surface and dummy particles are the identity with zero right-hand side, so vectors span all particles.
 """
