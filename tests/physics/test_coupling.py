@@ -87,8 +87,18 @@ def water_level_beside(frame, shape_index, recorder, spacing):
     return frame.position[beside, 1].max()
 
 
-def test_light_block_floats_at_its_equilibrium_draft(still_water):
-    scene, simulation, recorder = still_water
+FINE = 0.005  # [m] the draft test's spacing: 16 x 8 particles per block (see FLOATING_DRAFT_REL)
+
+
+@pytest.fixture(scope="module")
+def still_water_fine():
+    """The same tank at l0 = d0 = 5 mm, the sinker held (its landing needs stiffer springs at this d0)."""
+    scene = load_named_scene("block_in_still_water", [f"mps.particle_spacing={FINE}", "block[2].fixed=true"])
+    return scene, *run_in_memory(scene)
+
+
+def test_light_block_floats_at_its_equilibrium_draft(still_water_fine):
+    scene, simulation, recorder = still_water_fine
     index = [b.name for b in recorder.info.blocks].index("floating")
     spec = recorder.info.blocks[index]
     height = np.ptp(spec.outline[:, 1])
@@ -98,7 +108,7 @@ def test_light_block_floats_at_its_equilibrium_draft(still_water):
         if frame.time > scene.time.stop - 0.5:
             # mean draft: the depth of the bottom face's midpoint (the block rolls a few degrees, see tolerances)
             bottom_mid = frame.blocks.position[index] + rotation(frame.blocks.angle[index]) @ [0.0, -0.5 * height]
-            drafts.append(water_level_beside(frame, index, recorder, L0) - bottom_mid[1])
+            drafts.append(water_level_beside(frame, index, recorder, FINE) - bottom_mid[1])
     print(f"floating block: mean draft {np.mean(drafts) * 1e3:.2f} mm against {expected * 1e3:.2f} mm")
     assert abs(np.mean(drafts) - expected) < tol.FLOATING_DRAFT_REL * height, (np.mean(drafts), expected)
 
