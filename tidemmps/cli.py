@@ -122,9 +122,13 @@ def _print_fluid(info: dict) -> None:
           f"dt = {info['dt_at_reference_speed_s']:.3g} s, Courant {info['courant_at_dt']:.3g} "
           f"(at dt_max {info['courant_at_dt_max']:.3g}), viscous number {info['viscous_number_at_dt']:.3g}")
     wave = info["gravity_wave_number_at_dt_max"]
-    print(f"  gravity-wave number dt_max sqrt(g H)/l0 = {wave:.3g}" + (
-        "  WARNING: above 0.3; runs have gone unstable from 0.56 on, lower time.dt (docs/mps.md)" if wave > 0.3 else ""))
-    print(f"  pressure solver {info['pressure_solver']}, tolerance {info['solver_tolerance']:g}")
+    warning = "  WARNING: above 0.3; runs have gone unstable from 0.56 on, lower time.dt (docs/mps.md)"
+    print(f"  gravity-wave number dt_max sqrt(g H)/l0 = {wave:.3g}" + (warning if wave > 0.3 else ""))
+    solver = info["pressure_solver"]
+    if solver == "cg":
+        solver += f" ({info['preconditioner']} preconditioner)"
+    print(f"  pressure solver {solver}, tolerance {info['solver_tolerance']:g}; {info['source']} source; "
+          f"gradient {info['gradient']}")
 
 
 def _print_blocks(b: dict) -> None:

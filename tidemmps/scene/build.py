@@ -208,6 +208,8 @@ def describe(scene, particles: ParticleSet | None = None) -> dict:
         # (dam break, L/80) although the Courant number was far below its limit; stable runs had ≤ 0.28
         "gravity_wave_number_at_dt_max": clock.dt_max * math.sqrt(scene.physics.gravity * height) / l0,
         "pressure_solver": m.pressure_solver, "solver_tolerance": m.solver_tolerance,
+        "preconditioner": m.preconditioner, "source": m.source,
+        "gradient": m.gradient + (" with the correction matrix" if m.gradient_correction else ""),
         "fluid": has_fluid(scene), "blocks": describe_blocks(scene, shapes), "waves": describe_waves(scene),
         "coupling": describe_coupling(scene, shapes),
         "mounds": [{"name": m.name, "drag_constant_per_m": 0.5 * m.drag_coefficient * (1 - m.porosity) / m.porosity / l0,
