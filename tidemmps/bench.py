@@ -125,7 +125,7 @@ def scaling_exponent(rows: list[dict]) -> float:
     return float(np.polyfit(n, t, 1)[0]) if len(rows) > 1 else float("nan")
 
 
-def _chart(path: Path, rows: list[dict], solvers: list[dict], exponent: float) -> Path:
+def _chart(path: Path, rows: list[dict], solvers: list[dict], exponent: float, jacobi: dict) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -133,16 +133,21 @@ def _chart(path: Path, rows: list[dict], solvers: list[dict], exponent: float) -
 
     fig, (a, b, c) = plt.subplots(1, 3, figsize=(15, 4.5))
     n = [r["particles"] for r in rows]
-    a.loglog(n, [r["ms_per_step"] for r in rows], "o-")
+    label = f"{rows[0]['preconditioner']}-CG (default)"
+    a.loglog(n, [r["ms_per_step"] for r in rows], "o-", label=label)
+    a.loglog(jacobi["particles"], jacobi["ms_per_step"], "s", label="jacobi-CG")
     a.set(xlabel="particles (fluid + wall + dummy)", ylabel="ms per step",
           title=f"dam break: time per step ~ N^{exponent:.2f}")
-    b.semilogx(n, [r["particle_steps_per_s"] for r in rows], "o-")
+    a.legend()
+    b.semilogx(n, [r["particle_steps_per_s"] for r in rows], "o-", label=label)
+    b.semilogx(jacobi["particles"], jacobi["particle_steps_per_s"], "s", label="jacobi-CG")
     b.axhline(3e5, color="grey", ls="--", label="target 300 000")
     b.set(xlabel="particles", ylabel="particle-steps / s", title="throughput")
     b.legend()
     c.bar([s["solver"] for s in solvers], [s["time_s"] * 1e3 for s in solvers])
     c.set(ylabel="ms per solve", title=f"PPE, {solvers[0]['rows']} rows, tol {solvers[0]['tolerance']:g}")
     c.set_yscale("log")
+    c.tick_params(axis="x", labelrotation=20)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -298,4 +303,4 @@ def _run_mps(out_dir: Path, resolutions: list[int], steps: int) -> tuple[list[di
     jacobi_row["scaling_exponent"] = exponent
     return rows, [_write_csv(out_dir / "bench_mps.csv", rows + [jacobi_row]),
                   _write_csv(out_dir / "bench_ppe.csv", solvers),
-                  _chart(out_dir / "bench.png", rows, solvers, exponent)]
+                  _chart(out_dir / "bench.png", rows, solvers, exponent, jacobi_row)]
