@@ -38,13 +38,13 @@ def test_lattice_constants_match_the_physics_table(radius, neighbours, n0, lam_o
 
 
 # --- scenes ------------------------------------------------------------------------------------------------
-def enclosed_box_scene(gradient: str):
+def enclosed_box_scene(gradient: str, *overrides: str):
     """A 40 × 40 water square closed by walls on all four sides: no free surface, every fluid particle full.
 
     Zero gravity and zero compressibility: the prepare step moves nothing and A is the bare Laplacian.
     """
     return build_scene(
-        overrides=[f"mps.gradient={gradient}"],
+        overrides=[f"mps.gradient={gradient}", *overrides],
         domain={"x_min": 0.0, "x_max": BOX, "z_min": 0.0, "z_max": BOX},
         physics={"gravity": 0.0},
         mps={"particle_spacing": SPACING, "compressibility": 0.0},
@@ -367,8 +367,7 @@ def test_mixed_source_is_the_velocity_divergence_plus_the_weighted_density_devia
     the divergence by the MPS operator (d/n0) Σ (u_j − u_i)·r_ij w / r² at r*, u*; exact in the interior for a
     linear field on the (very slightly strained) lattice."""
     gamma = 0.03
-    scene = enclosed_box_scene("ko96")
-    scene = scene.model_copy(update={"mps": scene.mps.model_copy(update={"source": "mixed", "density_weight": gamma})})
+    scene = enclosed_box_scene("ko96", 'mps.source="mixed"', f"mps.density_weight={gamma}")
     solver = build_simulation(scene).fluid
     x = solver.state.x.to_numpy()
     kind = solver.state.kind.to_numpy()

@@ -24,6 +24,7 @@ from tidemmps.mps.lattice_constants import lattice_constants
 from tidemmps.mps.pressure_solvers import SolveResult, make_pressure_solver
 from tidemmps.particles.cell_list import CellList
 from tidemmps.particles.state import ParticleReorder, ParticleState
+from tidemmps.simulation import TIME_STEP_ADVICE
 
 SKIN = 0.3  # Verlet skin [l0]: list radius re_l + SKIN·l0; larger means fewer rebuilds but longer loops
 ESCAPE_MARGIN = 0.5  # [l0] beyond the domain edge, where the first wall layer's centres lie
@@ -154,8 +155,7 @@ class MPSSolver:
         if bad > 0 or not np.isfinite(vmax):
             raise SimulationError(
                 f"non-finite velocity or position in {int(bad)} fluid particles at step {self.steps}; "
-                "lower time.dt (keep the gravity-wave number dt sqrt(g H)/l0 below 0.3, see tidemmps check) or "
-                "time.courant")
+                + TIME_STEP_ADVICE)
         if out > 0:
             host = self.state.to_host()
             fluid = host["kind"] == FLUID
@@ -167,8 +167,7 @@ class MPSSolver:
             where = p[outside][0]
             raise SimulationError(
                 f"{int(out)} fluid particles left the domain at step {self.steps} (first at x={where[0]:.4g} m, "
-                f"z={where[1]:.4g} m); enlarge [domain] or close it with walls, or lower time.dt (keep the gravity-wave "
-                "number dt sqrt(g H)/l0 below 0.3, see tidemmps check) or time.courant")
+                f"z={where[1]:.4g} m); enlarge [domain] or close it with walls, or " + TIME_STEP_ADVICE)
         return float(vmax)
 
     # --- introspection ---------------------------------------------------------------------------------

@@ -204,12 +204,11 @@ def describe(scene, particles: ParticleSet | None = None) -> dict:
         "dt_max_s": clock.dt_max, "dt_at_reference_speed_s": dt,
         "courant_at_dt_max": speed * clock.dt_max / l0, "courant_at_dt": speed * dt / l0,
         "viscous_number_at_dt": scene.physics.viscosity * dt / l0**2,
-        # Δt √(g H)/l0 at dt_max: the semi-implicit step went unstable at 0.56 (still tank, l0 = 2.5 mm) and 0.93
-        # (dam break, L/80) although the Courant number was far below its limit; stable runs had ≤ 0.28
+        # Δt √(g H)/l0 at dt_max, against simulation.GRAVITY_WAVE_LIMIT
         "gravity_wave_number_at_dt_max": clock.dt_max * math.sqrt(scene.physics.gravity * height) / l0,
         "pressure_solver": m.pressure_solver, "solver_tolerance": m.solver_tolerance,
         "preconditioner": m.preconditioner, "source": m.source,
-        "gradient": m.gradient + (" with the correction matrix" if m.gradient_correction else ""),
+        "gradient": m.gradient, "gradient_correction": m.gradient_correction,
         "fluid": has_fluid(scene), "blocks": describe_blocks(scene, shapes), "waves": describe_waves(scene),
         "coupling": describe_coupling(scene, shapes),
         "mounds": [{"name": m.name, "drag_constant_per_m": 0.5 * m.drag_coefficient * (1 - m.porosity) / m.porosity / l0,
