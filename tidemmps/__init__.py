@@ -1,29 +1,25 @@
 """tidemmps: MPS water, DEM armour blocks and Boussinesq waves in Taichi, recorded to rerun and HDF5.
 
-Public API: ``load_scene``, ``build_simulation``, ``Simulation``, ``run_scene`` and the recorders.
+Public API: ``load_scene``, ``build_simulation``, ``Simulation``, ``run_scene``; the recorders in
+``tidemmps.recorders``. The layers of the package are described in ``docs/architecture.md``.
 """
 
 import os
 
-# scipy runs beside Taichi's threads on few cores: BLAS threading makes it 5-16x slower (docs/tooling.md).
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+from tidemmps.version import __version__
 
-__version__ = "0.1.0"
+# scipy runs beside Taichi's threads on few cores: BLAS threading makes it 5-16x slower (docs/validation/mps.md).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 __all__ = ["__version__", "load_scene", "build_simulation", "Simulation", "run_scene"]
 
+_LAZY = {"load_scene": "tidemmps.scene", "build_simulation": "tidemmps.scene.build",
+         "Simulation": "tidemmps.simulation", "run_scene": "tidemmps.commands.run"}
+
 
 def __getattr__(name):
-    if name == "load_scene":
-        from tidemmps.scene import load_scene
-        return load_scene
-    if name == "build_simulation":
-        from tidemmps.scene.build import build_simulation
-        return build_simulation
-    if name == "Simulation":
-        from tidemmps.simulation import Simulation
-        return Simulation
-    if name == "run_scene":
-        from tidemmps.run import run_scene
-        return run_scene
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(name)

@@ -1,4 +1,5 @@
-"""Command line: ``tidemmps run | check | validate | calibrate | view | bench``.
+"""Command line: ``tidemmps run | check | validate | calibrate | view | bench``; parses and dispatches to
+``tidemmps.commands.<command>.command(args)``.
 
 Bad input ends with one line on stderr naming the file and key, and exit status 2; a run that had to stop
 (NaN, escape, solver divergence) ends with one line saying what, where and what to change, exit status 3.
@@ -7,26 +8,20 @@ Bad input ends with one line on stderr naming the file and key, and exit status 
 from __future__ import annotations
 
 import argparse
-import json
+import importlib
 import sys
-from importlib import resources
 from pathlib import Path
 
-from tidemmps.errors import SceneError, TidemmpsError
-
-DEFAULT_SCENE = "dam_break.toml"
-
-
-def default_scene_path() -> Path:
-    """The built-in default scene, shipped in the package as ``tidemmps.scenes``."""
-    return Path(str(resources.files("tidemmps.scenes") / DEFAULT_SCENE))
+from tidemmps.errors import TidemmpsError
+from tidemmps.scene.builtin import DEFAULT_SCENE
 
 
 def _scene_arguments(p: argparse.ArgumentParser, optional: bool) -> None:
+    what = "scene TOML file, or the name of a built-in scene (dam_break, block_drop, ...)"
     if optional:
-        p.add_argument("scene", nargs="?", help=f"scene TOML file (default: built-in {DEFAULT_SCENE})")
+        p.add_argument("scene", nargs="?", help=f"{what}; default: the built-in {DEFAULT_SCENE}")
     else:
-        p.add_argument("scene", help="scene TOML file")
+        p.add_argument("scene", help=what)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="TABLE.KEY=VALUE",
                    help="override a scene key (repeatable), e.g. --set time.stop=0.2")
 
@@ -83,164 +78,11 @@ def parser() -> argparse.ArgumentParser:
     return top
 
 
-def _load(args):
-    from tidemmps.scene import load_scene
-
-    path = Path(args.scene) if args.scene else default_scene_path()
-    return load_scene(path, args.overrides)
-
-
-def cmd_run(args) -> int:
-    scene = _load(args)
-    from tidemmps.run import run_scene
-
-    summary = run_scene(scene, args.out, live=args.live, progress=not args.quiet, arch=args.arch,
-                        precision=args.precision, threads=args.threads)
-    print(f"{summary['status']}: {summary['steps']} steps, {summary['sim_time_s']:.4g} s simulated in "
-          f"{summary['wall_time_s']:.1f} s; recording in {summary['out_dir']}")
-    return 0
-
-
-def cmd_check(args) -> int:
-    scene = _load(args)
-    from tidemmps.scene.build import describe
-
-    info = describe(scene)
-    print(f"scene {info['scene']}: valid")
-    if info["fluid"]:
-        _print_fluid(info)
-    if info["blocks"]:
-        _print_blocks(info["blocks"])
-    if info["waves"]:
-        _print_waves(info["waves"])
-    for mound in info["mounds"]:
-        print(f"  mound {mound['name'] or '(unnamed)'}: porosity {mound['porosity']:g}, drag constant K = "
-              f"{mound['drag_constant_per_m']:.4g} 1/m")
-    c = info["coupling"]
-    if c:
-        print(f"  coupling: {c['mode']} mode, alpha_b = {c['alpha_b']:g}, band {c['band_width_m']:.4g} m, overlap "
-              f"drag K_b = {c['drag_constant_per_m']:.4g} 1/m, drag reaction {'on' if c['drag_reaction'] else 'off'}")
-    return 0
-
-
-def _print_fluid(info: dict) -> None:
-    c = info["particles"]
-    print(f"  particles: {c['fluid']} fluid, {c['wall']} wall, {c['dummy']} dummy ({c['total']} total)")
-    print(f"  spacing l0 = {info['particle_spacing_m']:.5g} m; n0 = {info['n0_density']:.4f} (density radius), "
-          f"{info['n0_laplacian']:.4f} (Laplacian radius); lambda = {info['lambda_over_l0_sq']:.4f} l0^2")
-    print(f"  dt_max = {info['dt_max_s']:.3g} s; at the free-fall speed {info['reference_speed_m_s']:.3g} m/s: "
-          f"dt = {info['dt_at_reference_speed_s']:.3g} s, Courant {info['courant_at_dt']:.3g} "
-          f"(at dt_max {info['courant_at_dt_max']:.3g}), viscous number {info['viscous_number_at_dt']:.3g}")
-    from tidemmps.simulation import GRAVITY_WAVE_LIMIT
-
-    wave = info["gravity_wave_number_at_dt_max"]
-    warning = f"  WARNING: above {GRAVITY_WAVE_LIMIT}; runs went unstable from 0.56 on, lower time.dt (docs/mps.md)"
-    print(f"  gravity-wave number dt_max sqrt(g H)/l0 = {wave:.3g}" + (warning if wave > GRAVITY_WAVE_LIMIT else ""))
-    solver = info["pressure_solver"]
-    if solver == "cg":
-        solver += f" ({info['preconditioner']} preconditioner)"
-    print(f"  pressure solver {solver}, tolerance {info['solver_tolerance']:g}; {info['source']} source; "
-          f"gradient {info['gradient']}" + (" with the correction matrix" if info["gradient_correction"] else ""))
-
-
-def _print_blocks(b: dict) -> None:
-    print(f"  blocks: {b['count']} ({b['particles']} particles, d0 = {b['spacing_m']:.4g} m), "
-          f"{b['supports']} support discs, {b['wall_segments']} wall segments; "
-          f"mass {b['mass_min_kg_per_m']:.4g}-{b['mass_max_kg_per_m']:.4g} kg/m")
-    print(f"  contacts (particle mass {b['particle_mass_kg_per_m']:.4g} kg/m): k_n = {b['kn']:.4g} N/m^2, "
-          f"eta_n = {b['eta_n']:.4g} N s/m^2, k_s = {b['ks']:.4g} N/m^2, eta_s = {b['eta_s']:.4g} N s/m^2")
-    print(f"  dt_DEM = {b['dt_dem_s']:.3g} s ({b['substeps']} sub-steps); critical step "
-          f"{b['critical_dt_s']:.3g} s ({b['critical_contact']} contacts)")
-
-
-def _print_waves(w: dict) -> None:
-    print(f"  waves (Boussinesq): {w['cells']} cells, dx = {w['cell_size_m']:.4g} m, dt = {w['dt_s']:.4g} s, "
-          f"Courant {w['courant']:.3g}, depth {w['depth_min_m']:.4g}-{w['depth_max_m']:.4g} m, "
-          f"breaking {'on' if w['breaking'] else 'off'}")
-    for m in w["makers"]:
-        if "kh" in m:
-            print(f"  wave maker {m['kind']} at x = {m['x_m']:g} m: T = {m['period_s']:.4g} s, kh = {m['kh']:.3f}, "
-                  f"L = {m['wavelength_m']:.4g} m = {m['cells_per_wavelength']:.1f} cells, "
-                  f"{m['steps_per_period']:.0f} steps per period; sponges {m['sponge_left_wavelengths']:.2g} L "
-                  f"(left), {m['sponge_right_wavelengths']:.2g} L (right)")
-        else:
-            print(f"  wave maker {m['kind']} at x = {m['x_m']:g} m: H/h = {m['height_over_depth']:.3g}")
-
-
-def cmd_validate(args) -> int:
-    from tidemmps.diagnostics.validation import FRONT_MAX_T, HEIGHT_MAX_TAU
-    from tidemmps.validate import MAX_SHIFT_T, validate_run
-
-    bounds = {k: v for k, v in (("front_bound", args.front_bound), ("height_bound", args.height_bound)) if v is not None}
-    r = validate_run(args.run, args.out, args.shift, **bounds)
-    u, s = r["unshifted"], r["shifted"]
-    print(f"Martin & Moyce (1952), n^2 = 2, L = {r['column_width_m']:.4g} m: largest relative errors, front "
-          f"Z = x/L for T <= {FRONT_MAX_T:g} ({u['front_points']} points unshifted), column height h/2L for "
-          f"tau <= {HEIGHT_MAX_TAU:g} "
-          f"({u['height_points']} points)")
-    if r["record_ends_early"]:
-        print("  warning: the record ends before the last reference point, so larger shifts compare more points")
-    label = "best shift" if r["shift_chosen_by"] == "best" else "given shift"
-    for name, e, extra in (("unshifted:", u, ""), (f"{label} dT = {r['shift_T']:.2f}:", s,
-                                                   f"  ({1e3 * r['shift_s']:.2f} ms)")):
-        print(f"  {name:<23}front {100 * e['front_max_error']:5.1f} %, height {100 * e['height_max_error']:5.1f} %"
-              + extra)
-    print(f"  shifts dT in 0-{MAX_SHIFT_T:g} within the bounds: front ({100 * r['front_bound']:g} %) "
-          f"{_span(r['shifts_front_within_bound'])}, height ({100 * r['height_bound']:g} %) "
-          f"{_span(r['shifts_height_within_bound'])}, both {_span(r['shifts_meeting_both_bounds'])}")
-    for path in r["files"]:
-        print(f"wrote {path}")
-    return 0
-
-
-def _span(shifts: list[float]) -> str:
-    return "none" if not shifts else f"{shifts[0]:.2f}" if len(shifts) == 1 else f"{shifts[0]:.2f}-{shifts[-1]:.2f}"
-
-
-def cmd_calibrate(args) -> int:
-    scene = _load(args)
-    if not args.time > 0:
-        raise SceneError("--time", "", f"must be > 0 (got {args.time:g})")
-    from tidemmps.calibrate import calibrate
-
-    rows = calibrate(scene, args.time, args.threads)
-    print(f"still-water buoyancy of {scene.name}, blocks held fixed, mean of t = {args.time / 2:g}-{args.time:g} s")
-    print(f"{'block':<16} {'rho g V [N/m]':>14} {'paper Fz':>10} {'ratio':>7} {'alpha_b':>8} "
-          f"{'consistent Fz':>14} {'ratio':>7} {'alpha_b':>8}")
-    for r in rows:
-        print(f"{r['block']:<16} {r['buoyancy_reference_N_per_m']:>14.4g} {r['paper_Fz_N_per_m']:>10.4g} "
-              f"{r['paper_ratio']:>7.4f} {r['paper_alpha_b']:>8.4f} {r['consistent_Fz_N_per_m']:>14.4g} "
-              f"{r['consistent_ratio']:>7.4f} {r['consistent_alpha_b']:>8.4f}")
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(rows, indent=2) + "\n")
-        print(f"wrote {args.out}")
-    return 0
-
-
-def cmd_view(args) -> int:
-    import subprocess
-
-    path = args.run / "run.rrd" if args.run.is_dir() else args.run
-    if not path.is_file():
-        raise SceneError(str(path), "", "no recording here (expected a run folder or a .rrd file)")
-    return subprocess.call([sys.executable, "-m", "rerun", "--bind", "127.0.0.1", str(path)])
-
-
-def cmd_bench(args) -> int:
-    from tidemmps.bench import run_bench
-
-    for path in run_bench(args.out, args.resolutions, args.steps, args.threads, args.suite, tuple(args.blocks)):
-        print(f"wrote {path}")
-    return 0
-
-
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    command = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "calibrate": cmd_calibrate,
-               "view": cmd_view, "bench": cmd_bench}[args.command]
+    module = importlib.import_module(f"tidemmps.commands.{args.command}")
     try:
-        return command(args)
+        return module.command(args)
     except TidemmpsError as exc:
         print(f"tidemmps: {exc}", file=sys.stderr)
         return exc.exit_status

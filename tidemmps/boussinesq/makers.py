@@ -1,4 +1,4 @@
-"""Wave makers: the internal Gaussian mass source of physics.md §8.4, and the solitary-wave initial condition.
+"""Wave makers: the internal Gaussian mass source of docs/physics/boussinesq.md §4, and the solitary-wave initial condition.
 
 A source adds S(x, t) = G(x) s(t) to the continuity equation, G(x) = exp(−β_s (x − x_s)²). For a model whose
 continuity equation is η_t + P_x = S, a component s(t) = D sin(ωt) radiates a wave of amplitude
@@ -111,7 +111,7 @@ def irregular_source(grid: WaveGrid, x: float, significant_height: float, peak_p
 
 
 def solitary_celerity(height: float, depth: float, gravity: float) -> float:
-    """c = √(g (h + H)) [m/s] (Rayleigh; ../shared/data/solitary_wave_analytic.csv)."""
+    """c = √(g (h + H)) [m/s] (Rayleigh)."""
     return math.sqrt(gravity * (depth + height))
 
 
@@ -160,3 +160,13 @@ class SolitarySource:
 
     def rate(self, t: float) -> np.ndarray:
         return self.amplitude_at(t) * self.profile
+
+
+# A solitary source starts when sech²(K c (t − t_c)) = 1e-3, i.e. K c t_c = arccosh(√1000).
+SOLITARY_START_FRACTION = 1e-3
+
+
+def solitary_start_delay(height: float, depth: float, gravity: float) -> float:
+    """Time from a source at SOLITARY_START_FRACTION of H to the crest [s]."""
+    rate = solitary_celerity(height, depth, gravity) * solitary_wavenumber(height, depth)
+    return math.acosh(math.sqrt(1.0 / SOLITARY_START_FRACTION)) / rate

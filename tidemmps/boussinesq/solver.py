@@ -1,4 +1,5 @@
-"""The 1-D modified Boussinesq solver (physics.md §8.3): one fixed-Δt step of the staggered implicit scheme.
+"""The 1-D modified Boussinesq solver (docs/physics/boussinesq.md §3) as a simulation stage: fixed-Δt steps of the
+staggered implicit scheme.
 
 State: η at the cells at time tⁿ, P at the faces at t^{n+1/2}. One ``step()``:
 
@@ -17,37 +18,25 @@ The matrix of step 2 depends only on h, Δx, Δt and ε, so it is factored once.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from tidemmps.boussinesq.damping import BreakingModel
 from tidemmps.boussinesq.grid import WaveGrid
+from tidemmps.boussinesq.settings import BoussinesqSettings
 from tidemmps.boussinesq.tridiagonal import SOLVERS
-from tidemmps.errors import SimulationError
-from tidemmps.recorders.base import WaveFrame
+from tidemmps.contract.frames import WaveFrame
+from tidemmps.contract.run_info import StatisticSpec
+from tidemmps.contract.stage import Health, Stage
 
 # A wave higher than this multiple of the local depth means the run has gone unstable (a breaking wave reaches
 # about 0.8 h); it is stopped with a message rather than left to overflow.
 MAX_ELEVATION_OVER_DEPTH = 2.0
 
 
-@dataclass(frozen=True)
-class BoussinesqSettings:
-    gravity: float = 9.81
-    beta: float = 1.0 / 15.0          # dispersion coefficient B
-    friction: float = 0.0             # f of τ_b/ρ = f u|u| [-]
-    courant: float = 0.5              # √(g h_max) Δt / Δx
-    dt_max: float = math.inf          # [s]
-    sponge: np.ndarray | None = None  # ε at the faces [1/s]
-    breaking: bool = False
-    breaking_mixing_length: float = 1.2
-    breaking_onset: float = 0.65
-    breaking_final: float = 0.15
-    corrector_iterations: int = 1
-    filter_interval: int = 0          # steps between Shapiro filters of P; 0 = never
-    tridiagonal: str = "lapack"
-    still_water_level: float = 0.0    # z of the still-water surface [m]
+STATISTICS = (StatisticSpec("wave_max_elevation", "m"),)
+# A step of the own clock is due when the loop's time has come within this fraction of a step of its end.
+CLOCK_TOLERANCE = 1e-9
 
 
 def stable_time_step(grid: WaveGrid, courant: float, dt_max: float, gravity: float) -> float:
@@ -55,8 +44,11 @@ def stable_time_step(grid: WaveGrid, courant: float, dt_max: float, gravity: flo
     return min(dt_max, courant * grid.cell_size / math.sqrt(gravity * float(grid.depth.max())))
 
 
-class BoussinesqSolver:
-    """Advances η and P on ``grid`` by fixed steps ``dt``; ``sources`` add mass (wave makers)."""
+class BoussinesqSolver(Stage):
+    """Advances η and P on ``grid`` by fixed steps ``dt``; ``sources`` add mass (wave makers). The ``waves`` stage:
+    it runs on its own clock and names its next step as the loop's next exchange time."""
+
+    name = "waves"
 
     def __init__(self, grid: WaveGrid, settings: BoussinesqSettings, sources=(), eta=None, discharge=None):
         self.grid, self.settings, self.sources = grid, settings, list(sources)
@@ -77,14 +69,14 @@ class BoussinesqSolver:
 
     # --- set-up ----------------------------------------------------------------------------------------------
     def _prepare_coefficients(self) -> None:
-        s, grid, dx, dt = self.settings, self.grid, self.grid.cell_size, self.dt
+        s, grid, dx = self.settings, self.grid, self.grid.cell_size
         h = grid.depth_faces[1:-1]
         self._h_faces = h
         self._slope = grid.slope_faces()
-        self._a = (s.beta + 1.0 / 3.0) * h**2            # (β + 1/3) h²
+        self._a = (s.dispersion + 1.0 / 3.0) * h**2            # (β + 1/3) h²
         self._b = h * self._slope / 3.0                   # (1/3) h h_x
-        self._eta_xxx = s.beta * s.gravity * h**3 / dx**3
-        self._eta_xx = 2.0 * s.beta * s.gravity * h**2 * self._slope / (2.0 * dx**2)
+        self._eta_xxx = s.dispersion * s.gravity * h**3 / dx**3
+        self._eta_xx = 2.0 * s.dispersion * s.gravity * h**2 * self._slope / (2.0 * dx**2)
         self._lower = -self._a / dx**2 + self._b / (2.0 * dx)  # coefficient of P_{j−1}
         self._upper = -self._a / dx**2 - self._b / (2.0 * dx)  # coefficient of P_{j+1}
         self._diagonal = 1.0 + 2.0 * self._a / dx**2
@@ -99,7 +91,13 @@ class BoussinesqSolver:
         return self._lower[1:], self._diagonal + self.dt * sponge, self._upper[:-1]
 
     # --- the algorithm ---------------------------------------------------------------------------------------
-    def step(self) -> WaveFrame:
+    def advance(self, dt: float, time: float) -> None:
+        """Take the steps of the own clock that end by ``time + dt`` (the loop lands on them)."""
+        target = time + dt
+        while self.time + self.dt <= target + CLOCK_TOLERANCE * self.dt:
+            self.step()
+
+    def step(self) -> None:
         """One step of Δt = ``self.dt``: continuity, then momentum (predictor–corrector), filter, breaking."""
         dt, t = self.dt, self.time
         eta_new = self._continuity(self.eta, self.discharge, t + 0.5 * dt)
@@ -112,8 +110,6 @@ class BoussinesqSolver:
             self.eddy_viscosity = self.breaking.viscosity(eta_t, self.grid.depth + eta_new, t + dt)
         self.eta, self._previous, self.discharge = eta_new, self.discharge, discharge_new
         self.time = t + dt
-        self.check_health()
-        return self.frame()
 
     def _continuity(self, eta: np.ndarray, discharge: np.ndarray, t_half: float) -> np.ndarray:
         dt, dx = self.dt, self.grid.cell_size
@@ -166,9 +162,24 @@ class BoussinesqSolver:
             forcing += np.diff(self.eddy_viscosity * np.diff(p) / dx) / dx
         return forcing
 
-    # --- inspection ------------------------------------------------------------------------------------------
-    def frame(self) -> WaveFrame:
-        return WaveFrame(self.time, self.eta.copy(), self.discharge.copy())
+    # --- the stage's reports ---------------------------------------------------------------------------------
+    def stable_dt(self) -> float:
+        return self.dt
+
+    def next_exchange_time(self) -> float:
+        return self.time + self.dt
+
+    def statistic_specs(self):
+        return STATISTICS
+
+    def statistics(self) -> dict[str, float]:
+        return {"wave_max_elevation": self.max_elevation}
+
+    def frame(self) -> dict[str, object]:
+        return {"waves": WaveFrame(self.time, self.eta.copy(), self.discharge.copy())}
+
+    def counts(self) -> dict[str, int]:
+        return {"wave_cells": self.grid.cells}
 
     @property
     def volume(self) -> float:
@@ -183,27 +194,28 @@ class BoussinesqSolver:
         """η [m] at x, linear between cell centres."""
         return float(np.interp(x, self.grid.x, self.eta))
 
-    def check_health(self) -> None:
-        """SimulationError on NaN, a dry cell (the model has no wetting and drying) or a runaway elevation."""
+    def check_health(self) -> Health:
+        """A problem on NaN, a dry cell (the model has no wetting and drying) or a runaway elevation."""
         eta, h = self.eta, self.grid.depth
         if not np.all(np.isfinite(eta)) or not np.all(np.isfinite(self.discharge)):
             bad = int(np.flatnonzero(~np.isfinite(eta))[0]) if not np.all(np.isfinite(eta)) else 0
-            raise SimulationError(
+            return Health(problem=(
                 f"Boussinesq: NaN in the surface elevation at x = {self.grid.x[bad]:.4g} m, t = {self.time:.4g} s; "
-                "lower boussinesq.courant, refine boussinesq.cell_size or set boussinesq.breaking = true")
+                "lower boussinesq.courant, refine boussinesq.cell_size or set boussinesq.breaking = true"))
         depth = h + eta
         if depth.min() <= 0.0:
             i = int(np.argmin(depth))
-            raise SimulationError(
+            return Health(problem=(
                 f"Boussinesq: the water depth vanished at x = {self.grid.x[i]:.4g} m, t = {self.time:.4g} s (the "
-                "model has no wetting and drying); end the Boussinesq domain in deeper water or lower the waves")
+                "model has no wetting and drying); end the Boussinesq domain in deeper water or lower the waves"))
         ratio = np.abs(eta) / h
         if ratio.max() > MAX_ELEVATION_OVER_DEPTH:
             i = int(np.argmax(ratio))
-            raise SimulationError(
+            return Health(problem=(
                 f"Boussinesq: |eta| = {abs(eta[i]):.3g} m exceeds {MAX_ELEVATION_OVER_DEPTH:g} x the depth at "
                 f"x = {self.grid.x[i]:.4g} m, t = {self.time:.4g} s (unstable); lower boussinesq.courant, set "
-                "boussinesq.breaking = true or boussinesq.filter_interval > 0")
+                "boussinesq.breaking = true or boussinesq.filter_interval > 0"))
+        return Health()
 
 
 def shapiro_filter(p: np.ndarray) -> None:

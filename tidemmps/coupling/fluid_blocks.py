@@ -1,4 +1,4 @@
-"""Water ↔ blocks, the indirect coupling of Gotoh et al. (2008) (physics.md §7), and the consistent variant.
+"""Water ↔ blocks, the indirect coupling of Gotoh et al. (2008) (docs/physics/coupling.md), and the consistent variant.
 
 Water particles never see block particles in the MPS sums. Instead, every MPS step:
 
@@ -12,7 +12,7 @@ Water particles never see block particles in the MPS sums. Instead, every MPS st
    particle belongs to the band of face F when its perpendicular foot lies on F and it is 0 < s ≤ r_elb outside
    F (the nearest such face if two qualify); particles inside any block outline take no part. The face force is
    the surface integral of the band-averaged pressure, F = −n_F L ⟨p⟩_band, each particle carrying L / N_band of
-   the face (physics.md's ΔA = d0²/r_elb is that weight for a full band on the lattice; dividing by the band's
+   the face (the specification's ΔA = d0²/r_elb is that weight for a full band on the lattice; dividing by the band's
    actual count instead makes the force independent of how many particles happen to sit in the band: with the
    fixed ΔA one particle more or less in a band of 32 changes the face force by 3 % of the *absolute* face
    pressure, 12 % of the buoyancy at a depth of four block heights, measured; docs/coupling.md).
@@ -25,57 +25,29 @@ Block outlines must be convex (rectangles and convex polygons): "inside" means b
 """
 
 
-from dataclasses import dataclass
-
 import numpy as np
 import taichi as ti
 
 from tidemmps import runtime
-from tidemmps.geometry.lattice import FLUID
+from tidemmps.contract.frames import BlockLoads
+from tidemmps.contract.kinds import FLUID
+from tidemmps.contract.stage import Health, Stage
+from tidemmps.coupling.outlines import buoyancy_reference, outward_faces
+from tidemmps.coupling.settings import CouplingSettings
 from tidemmps.mps.porous import drag_factor
+from tidemmps.particles.planar import cross, rotate
 from tidemmps.runtime import real_dtype
 
 
-@dataclass(frozen=True)
-class CouplingSettings:
-    mode: str = "consistent"           # which band sum drives the blocks: "paper" | "consistent"
-    band_width: float = 0.04           # r_elb [m]
-    alpha_b: float = 1.0
-    drag_coefficient: float = 1.0      # C_Db
-    block_porosity: float = 0.2        # γ_b
-    drag_reaction: bool = True
-    density: float = 1000.0            # ρ of water [kg/m³]
-    gravity: float = 9.81              # [m/s²]
-    fluid_spacing: float = 0.01        # l0 [m]
-    block_spacing: float = 0.01        # d0 [m]
-    highlight_block: int = -1          # block index whose band particles are flagged for output
-
-    @property
-    def drag_constant(self) -> float:
-        """K_b = ½ C_Db (1 − γ_b)/γ_b / d0 [1/m]."""
-        return 0.5 * self.drag_coefficient * (1.0 - self.block_porosity) / self.block_porosity / self.block_spacing
-
-
-def outward_faces(outline: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A [k, 2], B [k, 2], outward unit normal [k, 2]) of a closed outline, either orientation."""
-    a = np.asarray(outline, float)
-    b = np.roll(a, -1, axis=0)
-    twice_area = np.sum(a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1])
-    edge = b - a
-    normal = np.column_stack([edge[:, 1], -edge[:, 0]]) * (1.0 if twice_area > 0 else -1.0)
-    return a, b, normal / np.linalg.norm(normal, axis=1)[:, None]
-
-
-def is_convex(outline: np.ndarray) -> bool:
-    a = np.asarray(outline, float)
-    e1, e2 = np.roll(a, -1, axis=0) - a, np.roll(a, -2, axis=0) - np.roll(a, -1, axis=0)
-    turn = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    return bool(np.all(turn >= -1e-12) or np.all(turn <= 1e-12))
-
-
 @ti.data_oriented
-class FluidBlockCoupling:
-    """Band pressure forces and overlap drag between one MPS solver and one DEM solver."""
+class FluidBlockCoupling(Stage):
+    """Band pressure forces and overlap drag between one MPS solver and one DEM solver, the ``fluid_blocks`` stage.
+
+    It sits between the two in the stage list: ``apply`` (the overlap drag) runs inside the MPS step as one of its
+    body forces; ``advance`` (after the MPS step, before the DEM step) hands the band pressure to the blocks.
+    """
+
+    name = "fluid_blocks"
 
     def __init__(self, fluid, blocks, settings: CouplingSettings):
         self.fluid, self.blocks, self.settings = fluid, blocks, settings
@@ -117,69 +89,47 @@ class FluidBlockCoupling:
                             s.drag_constant, s.density * s.fluid_spacing**2, dt)
 
     # --- 2. band pressure force, handed to the DEM as its held load ---------------------------------------
-    def transfer(self) -> None:
+    def advance(self, dt: float, time: float) -> None:
+        """The band pressure at t + Δt on the blocks at t, held by the DEM over its sub-steps."""
         s = self.settings
         _integrate_band_pressure(self.fluid.state, self.blocks.fields, self, s.band_width, s.density * s.gravity,
                                  s.highlight_block)
         _sum_face_forces(self.blocks.fields, self)
         _hold_fluid_load(self.blocks.fields, self, s.alpha_b, self.paper_mode, int(s.drag_reaction))
 
-    def frame(self) -> dict[str, np.ndarray]:
-        """Host copy of the per-block fluid loads of the scene's mode, before α_b (keys as
-        ``recorders.base.BlockState``)."""
+    def check_health(self) -> Health:
+        return Health()
+
+    def frame(self) -> dict[str, object]:
+        """The per-block fluid loads of the scene's mode, before α_b, with the buoyancy reference."""
         paper = self.paper_mode
         force = self.force_paper if paper else self.force_consistent
         torque = self.torque_paper if paper else self.torque_consistent
-        return {"pressure_force": _host(force), "pressure_torque": _host(torque),
-                "drag_force": _host(self.drag_force), "drag_torque": _host(self.drag_torque)}
+        s, state, d = self.settings, self.fluid.state, self.blocks.fields
+        water = state.x.to_numpy().astype(np.float64)[state.kind.to_numpy() == FLUID]
+        reference = buoyancy_reference(self.blocks.shapes, _host(d.pos), _host(d.angle), water, s.fluid_spacing,
+                                       s.density * s.gravity)
+        band = state.by_id(self.highlight.to_numpy() > 0) if s.highlight_block >= 0 else None
+        return {"loads": BlockLoads(_host(force), _host(torque), _host(self.drag_force), _host(self.drag_torque),
+                                    reference, band)}
 
     def band_forces(self) -> dict[str, np.ndarray]:
         """Both band forces of the last step, [B, 2] [N/m]: ``paper`` and ``consistent``."""
         return {"paper": _host(self.force_paper), "consistent": _host(self.force_consistent)}
-
-    def highlighted(self) -> np.ndarray:
-        """[count] bool by particle slot: in the band of ``settings.highlight_block`` at the last transfer."""
-        return self.highlight.to_numpy() > 0
 
 
 def _host(field) -> np.ndarray:
     return field.to_numpy().astype(np.float64)
 
 
-def submerged_area(outline: np.ndarray, level: float) -> float:
-    """Area [m²] of the closed polygon ``outline`` [k, 2] (world) below z = ``level`` (one half-plane clip)."""
-    clipped = []
-    for a, b in zip(outline, np.roll(outline, -1, axis=0)):
-        a_in, b_in = a[1] <= level, b[1] <= level
-        if a_in:
-            clipped.append(a)
-        if a_in != b_in:
-            t = (level - a[1]) / (b[1] - a[1])
-            clipped.append(a + t * (b - a))
-    if len(clipped) < 3:
-        return 0.0
-    c = np.array(clipped)
-    d = np.roll(c, -1, axis=0)
-    return 0.5 * abs(float(np.sum(c[:, 0] * d[:, 1] - d[:, 0] * c[:, 1])))
-
-
-def buoyancy_reference(shapes, position: np.ndarray, angle: np.ndarray, fluid_position: np.ndarray,
-                       spacing: float, rho_g: float) -> np.ndarray:
-    """ρ g A_sub [N/m] per block: A_sub is the block's outline below the local water level, the top of the
-    highest water particle (+ l0/2) within the block's horizontal extent widened by 2 l0."""
-    out = np.zeros(len(shapes))
-    for k, shape in enumerate(shapes):
-        outline = shape.world_outline(position[k], angle[k])
-        low, high = outline[:, 0].min() - 2 * spacing, outline[:, 0].max() + 2 * spacing
-        strip = fluid_position[(fluid_position[:, 0] >= low) & (fluid_position[:, 0] <= high)]
-        if len(strip):
-            out[k] = rho_g * submerged_area(outline, float(strip[:, 1].max()) + 0.5 * spacing)
-    return out
-
-
 @ti.func
-def rotate(v, c, s):
-    return ti.Vector([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+def _visit_nearest_block_particle(d: ti.template(), point, i, k, found):
+    """found = (r², index) of the nearest block particle so far (supports are not block particles)."""
+    if k < d.particle_count:
+        r2 = (d.x[k] - point).dot(d.x[k] - point)
+        if r2 < found[0]:
+            found = ti.Vector([r2, ti.cast(k, float)])
+    return found
 
 
 @ti.kernel
@@ -194,17 +144,8 @@ def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.templa
         cp.dv[i] = ti.Vector([0.0, 0.0])
         if state.kind[i] == FLUID:
             xi = state.x[i]
-            nearest, best = -1, reach * reach
-            ci = cells.cell_coords(xi)
-            for dx, dz in ti.ndrange((-1, 2), (-1, 2)):
-                c = cells.neighbor_cell(ci, dx, dz)
-                if c >= 0:
-                    for slot in range(cells.cell_start[c], cells.cell_start[c + 1]):
-                        k = cells.sorted[slot]
-                        if k < d.particle_count:
-                            r2 = (d.x[k] - xi).dot(d.x[k] - xi)
-                            if r2 < best:
-                                nearest, best = k, r2
+            found = cells.fold_stencil(xi, _visit_nearest_block_particle, d, i, ti.Vector([reach * reach, -1.0]))
+            nearest = ti.cast(found[1], ti.i32)
             if nearest >= 0:
                 b = d.owner[nearest]
                 cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
@@ -224,7 +165,7 @@ def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.templa
                 cp.dv[i] = dv
                 reaction = -water_mass * dv / dt  # force of the water on the block
                 cp.drag_force[b] += reaction
-                cp.drag_torque[b] += (xi - d.pos[b])[0] * reaction[1] - (xi - d.pos[b])[1] * reaction[0]
+                cp.drag_torque[b] += cross(xi - d.pos[b], reaction)
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.count):
         state.v[i] += cp.dv[i]
@@ -300,8 +241,8 @@ def _sum_face_forces(d: ti.template(), cp: ti.template()):
             if count > 0:
                 a, e, n = cp.face_a[face], cp.face_b[face], cp.face_n[face]
                 sums = cp.face_sums[face]
-                lever_a = a[0] * n[1] - a[1] * n[0]                  # A × n
-                lever_e = (e - a)[0] * n[1] - (e - a)[1] * n[0]      # (B − A) × n
+                lever_a = cross(a, n)
+                lever_e = cross(e - a, n)
                 weight = (e - a).norm() / count                      # face length per band particle
                 force_paper += -weight * sums[0] * n
                 torque_paper += -weight * (sums[0] * lever_a + sums[1] * lever_e)

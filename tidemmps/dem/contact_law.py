@@ -1,4 +1,4 @@
-"""The spring–dashpot contact law of the blocks (physics.md §6.3) and its stability bound, on the host.
+"""The spring–dashpot contact law of the blocks (docs/physics/dem.md §3) and its stability bound, on the host.
 
 Constants scale with the mass m of the particle in contact and a *fixed* reference step Δt_ref (the paper's
 "Tanaka et al. 2007" formulas as reconstructed, option B):
@@ -21,22 +21,30 @@ import math
 from dataclasses import dataclass
 
 
+def spring_dashpot_constants(alpha_kn, alpha_cn, alpha_ks, alpha_cs, reference_dt, mass):
+    """(k_n, η_n, k_s, η_s) for a contact whose particle mass is ``mass`` [kg/m]; per unit width, k in N/m²
+    (force per metre of width per metre of overlap) and η in N s/m². The one statement of the formulas: the
+    contact kernel calls it too (as a ``ti.func``, ``kernels_contact.py``)."""
+    return (alpha_kn * mass / reference_dt**2, alpha_cn * mass / reference_dt,
+            alpha_ks * mass / reference_dt**2, alpha_cs * mass / reference_dt)
+
+
 @dataclass(frozen=True)
 class ContactLaw:
-    alpha_kn: float = 0.1
-    alpha_cn: float = 5.0
-    alpha_ks: float = 2.0
-    alpha_cs: float = 5.0
-    reference_dt: float = 1.0e-3
-    friction: float | None = None  # Coulomb cap |e_s| ≤ μ e_n; None = no cap
-    normal_spring: str = "geometric"
+    """The contact constants of the scene's ``[dem]`` table (its descriptions are the documentation)."""
+
+    alpha_kn: float
+    alpha_cn: float
+    alpha_ks: float
+    alpha_cs: float
+    reference_dt: float
+    friction: float | None  # Coulomb cap |e_s| ≤ μ e_n; None = no cap
+    normal_spring: str      # "geometric" or "incremental"
 
     def constants(self, mass: float) -> tuple[float, float, float, float]:
-        """(k_n, η_n, k_s, η_s) for a contact whose particle mass is ``mass`` [kg/m]; per unit width, k in N/m²
-        (force per metre of width per metre of overlap) and η in N s/m²."""
-        t = self.reference_dt
-        return (self.alpha_kn * mass / t**2, self.alpha_cn * mass / t,
-                self.alpha_ks * mass / t**2, self.alpha_cs * mass / t)
+        """(k_n, η_n, k_s, η_s) [N/m², N s/m²] for a contact whose particle mass is ``mass`` [kg/m]."""
+        return spring_dashpot_constants(self.alpha_kn, self.alpha_cn, self.alpha_ks, self.alpha_cs,
+                                        self.reference_dt, mass)
 
 
 def critical_step(stiffness: float, damping: float, reduced_mass: float) -> float:

@@ -68,6 +68,7 @@ class DEMFields:
         self.contact_force = ti.Vector.field(2, float, (p, HISTORY_SLOTS))  # force on the block particle
         self.history_overflow = ti.field(ti.i32, ())
         # candidate partners (Verlet list of radius d0 + skin)
+        self.candidate_radius = ti.field(float, ())      # [m]
         self.candidates = ti.field(ti.i32, (p, CANDIDATE_SLOTS))
         self.candidate_count = ti.field(ti.i32, p)
         # wall segments

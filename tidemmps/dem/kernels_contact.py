@@ -4,25 +4,17 @@ Contact forces are gathered per block particle: particle k evaluates every conta
 on *itself* to its block. A pair of block particles is therefore evaluated from both sides; with the contact
 point at the midpoint of the two centres, the normal n_lk = −n_kl, the tangent t_lk = −t_kl and the relative
 velocity v_lk = −v_kl are exact negations in floating point, both sides hold the same spring history, and the two
-forces are exactly opposite (action = reaction) without any write to the partner. Physics: physics.md §5.3, §6.
+forces are exactly opposite (action = reaction) without any write to the partner. Physics: docs/physics/dem.md.
 """
 
 import taichi as ti
 
 from tidemmps import runtime
+from tidemmps.dem.contact_law import spring_dashpot_constants
 from tidemmps.dem.fields import CANDIDATE_SLOTS, HISTORY_SLOTS
+from tidemmps.particles.planar import cross, perp, rotate
 
-
-@ti.func
-def cross(a, b):
-    """2-D cross product a × b = a_x b_z − a_z b_x."""
-    return a[0] * b[1] - a[1] * b[0]
-
-
-@ti.func
-def perp(a):
-    """ẑ × a = (−a_z, a_x): the velocity of a point at arm ``a`` on a body turning at unit rate."""
-    return ti.Vector([-a[1], a[0]])
+_constants = ti.func(spring_dashpot_constants)
 
 
 @ti.func
@@ -30,26 +22,24 @@ def point_velocity(f, b, point):
     return f.vel[b] + f.omega[b] * perp(point - f.pos[b])
 
 
+@ti.func
+def _visit_candidate(f: ti.template(), point, k, j, count):
+    """Particle j is a candidate partner of block particle k when it belongs to another block or is a support."""
+    d = f.x[j] - point
+    radius = f.candidate_radius[None]
+    if f.owner[j] != f.owner[k] and d.dot(d) < radius * radius:
+        if count < CANDIDATE_SLOTS:
+            f.candidates[k, count] = j
+        count += 1
+    return count
+
+
 @ti.kernel
-def gather_candidates(f: ti.template(), cells: ti.template(), radius: float) -> ti.i32:
-    """For every block particle, the particles of *other* blocks and the supports within ``radius``."""
+def gather_candidates(f: ti.template(), cells: ti.template()) -> ti.i32:
+    """For every block particle, the particles of *other* blocks and the supports within the candidate radius."""
     overflow = 0
-    r2 = radius * radius
     for k in range(f.particle_count):
-        xk = f.x[k]
-        owner = f.owner[k]
-        ck = cells.cell_coords(xk)
-        count = 0
-        for dx, dz in ti.ndrange((-1, 2), (-1, 2)):
-            c = cells.neighbor_cell(ck, dx, dz)
-            if c >= 0:
-                for s in range(cells.cell_start[c], cells.cell_start[c + 1]):
-                    j = cells.sorted[s]
-                    d = f.x[j] - xk
-                    if f.owner[j] != owner and d.dot(d) < r2:
-                        if count < CANDIDATE_SLOTS:
-                            f.candidates[k, count] = j
-                        count += 1
+        count = cells.fold_stencil(f.x[k], _visit_candidate, f, k, 0)
         if count > CANDIDATE_SLOTS:
             overflow = ti.max(overflow, count)
             count = CANDIDATE_SLOTS
@@ -60,7 +50,7 @@ def gather_candidates(f: ti.template(), cells: ti.template(), radius: float) -> 
 @ti.func
 def resolve_contact(f, c, cur: ti.i32, k: ti.i32, slot: ti.i32, partner: ti.i32, n, overlap: float, reach: float,
                     point, v_rel, mass: float, dt: float) -> ti.i32:
-    """Spring–dashpot force of one contact of particle k (physics.md §6.2); returns the next free slot.
+    """Spring–dashpot force of one contact of particle k (docs/physics/dem.md §2); returns the next free slot.
 
     ``n``: unit normal from k towards its partner; ``overlap`` [m] out of ``reach`` (d0 for a particle pair,
     d0/2 against a wall: at overlap = reach the centres meet or the centre reaches the wall line);
@@ -73,10 +63,7 @@ def resolve_contact(f, c, cur: ti.i32, k: ti.i32, slot: ti.i32, partner: ti.i32,
     t = perp(n)
     dz_n = v_rel.dot(n) * dt  # > 0 when approaching
     dz_s = v_rel.dot(t) * dt
-    kn = c.alpha_kn * mass / c.reference_dt**2
-    ks = c.alpha_ks * mass / c.reference_dt**2
-    eta_n = c.alpha_cn * mass / c.reference_dt
-    eta_s = c.alpha_cs * mass / c.reference_dt
+    kn, eta_n, ks, eta_s = _constants(c.alpha_kn, c.alpha_cn, c.alpha_ks, c.alpha_cs, c.reference_dt, mass)
     e_n = kn * overlap
     if c.incremental:
         e_n = e_n_old + kn * dz_n
@@ -175,9 +162,7 @@ def substep(f: ti.template(), serial: ti.template(), cur: ti.i32, dt: float):
 def place_particle(f, k):
     """r_k = r_G + R(θ) q⁰_k, u_k = V + ω ẑ × R(θ) q⁰_k: particles follow their block, never integrated alone."""
     b = f.owner[k]
-    cs, sn = ti.cos(f.angle[b]), ti.sin(f.angle[b])
-    q = f.offset[k]
-    arm = ti.Vector([cs * q[0] - sn * q[1], sn * q[0] + cs * q[1]])
+    arm = rotate(f.offset[k], ti.cos(f.angle[b]), ti.sin(f.angle[b]))
     f.x[k] = f.pos[b] + arm
     f.v[k] = f.vel[b] + f.omega[b] * perp(arm)
 

@@ -1,10 +1,10 @@
-"""Rigid blocks under spring–dashpot contacts, sub-stepped (physics.md §5–6):
+"""Rigid blocks under spring–dashpot contacts, sub-stepped, as a simulation stage (docs/physics/dem.md):
 
     advance(Δt):  make sure the candidate lists are valid for the whole step
                   repeat substeps times (Δt_DEM = Δt / substeps):
                       contact forces (history kept per pair, released on separation) → block sums
                       → V, ω, r_G, θ by symplectic Euler → particles rebuilt from the poses
-                  check the blocks' health (NaN, speed, overlap)
+                  read the blocks' state back for the health report (NaN, speed, overlap)
 
 External forces on the blocks (the fluid's, written into ``fields.force_ext`` by the coupling) are held
 constant over the sub-steps. Candidate partners come from a Verlet list of radius d0 (1 + SKIN), rebuilt whenever a
@@ -13,15 +13,18 @@ particle could otherwise move more than SKIN d0 / 2 before the next check.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
 
 import numpy as np
 import taichi as ti
 
-from tidemmps.dem import kernels_contact as K
-from tidemmps.dem.contact_law import ContactLaw
 from tidemmps import runtime
+from tidemmps.contract.frames import BlockPose, BlockState
+from tidemmps.contract.run_info import StatisticSpec
+from tidemmps.contract.stage import Health, Stage
+from tidemmps.dem import kernels_contact as K
 from tidemmps.dem.fields import CANDIDATE_SLOTS, HISTORY_SLOTS, SERIAL_PARTICLE_LIMIT, DEMFields
+from tidemmps.dem.settings import DEMSettings
 from tidemmps.errors import SimulationError
 from tidemmps.geometry.blocks import BlockShape
 from tidemmps.particles.cell_list import CellList
@@ -30,26 +33,15 @@ from tidemmps.runtime import real_dtype
 SKIN = 0.5  # Verlet skin [d0]
 
 
-@dataclass(frozen=True)
-class DEMSettings:
-    particle_spacing: float                     # d0 [m]
-    substeps: int = 10
-    law: ContactLaw = field(default_factory=ContactLaw)
-    gravity: float = 9.81                       # [m/s²], towards −z
-    max_speed: float = 20.0                     # [m/s]
-    max_overlap: float = 0.5                    # [fraction of the contact reach]
-    bounds: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)  # domain [m]
+STATISTICS = (StatisticSpec("block_max_speed", "m/s"), StatisticSpec("contact_count", "1", integer=True),
+              StatisticSpec("max_overlap", "1"))
 
 
-@dataclass(frozen=True)
-class DEMReport:
-    max_speed: float        # fastest block particle [m/s]
-    contact_count: int      # active particle contacts in the last sub-step
-    max_overlap: float      # largest overlap during the step, as a fraction of the contact reach [-]
+class DEMSolver(Stage):
+    """Blocks, support discs and wall segments, the ``blocks`` stage; ``advance(dt)`` runs one outer step of
+    sub-steps."""
 
-
-class DEMSolver:
-    """Blocks, support discs and wall segments; ``advance(dt)`` runs one outer step of sub-steps."""
+    name = "blocks"
 
     def __init__(self, shapes: list[BlockShape], supports: np.ndarray, segments: np.ndarray,
                  settings: DEMSettings):
@@ -67,6 +59,7 @@ class DEMSolver:
         x0, x1, z0, z1 = settings.bounds
         margin = 2 * d0
         self.list_radius = d0 * (1.0 + SKIN)
+        f.candidate_radius[None] = self.list_radius
         self.cells = CellList(p + sup, (x0 - margin, z0 - margin), (x1 + margin, z1 + margin), self.list_radius,
                               CANDIDATE_SLOTS)
         self.serial = bool(runtime.LIGHT_LOOPS_SERIAL and p <= SERIAL_PARTICLE_LIMIT)
@@ -74,7 +67,7 @@ class DEMSolver:
         self.neighbor_builds = 0
         self.steps = 0
         self._build_pose = None
-        self._read_state()
+        self._report = self._read_state()
         self._rebuild_candidates()
 
     def _upload(self, shapes, supports, segments) -> None:
@@ -98,7 +91,7 @@ class DEMSolver:
         f.omega.from_numpy(np.array([0.0 if h else b.angular_velocity for b, h in zip(shapes, held)], dtype))
         f.mass.from_numpy(np.array([b.mass for b in shapes], dtype))
         f.inertia.from_numpy(np.array([b.inertia for b in shapes], dtype))
-        f.movable.from_numpy(np.array([0 if b.fixed or b.release_time > 0 else 1 for b in shapes], np.int32))
+        f.movable.from_numpy(np.array([0 if h else 1 for h in held], np.int32))
         self._pending_release = {k: b.release_time for k, b in enumerate(shapes) if not b.fixed and b.release_time > 0}
         f.offset.from_numpy(np.concatenate([b.offsets for b in shapes]).astype(dtype))
         owner = np.concatenate([np.full(b.particle_count, i, np.int32) for i, b in enumerate(shapes)]
@@ -122,7 +115,7 @@ class DEMSolver:
     def _rebuild_candidates(self) -> None:
         f = self.fields
         self.cells.sort(f.x, f.particle_count + f.support_count)
-        overflow = K.gather_candidates(f, self.cells, self.list_radius)
+        overflow = K.gather_candidates(f, self.cells)
         if overflow:
             raise SimulationError(
                 f"DEM candidate list overflow: a block particle has {overflow} partners within "
@@ -151,7 +144,7 @@ class DEMSolver:
             f.omega[k] = self.shapes[k].angular_velocity
             K.rebuild_particles(f)
 
-    def advance(self, dt: float, time: float = 0.0) -> DEMReport:
+    def advance(self, dt: float, time: float) -> None:
         """One outer step of ``dt`` starting at ``time`` [s]."""
         f = self.fields
         if self._pending_release:
@@ -163,58 +156,79 @@ class DEMSolver:
             K.substep(f, self.serial, self.cur, h)
             self.cur = 1 - self.cur
         self.steps += 1
-        return self.check_health()
+        self._report = self._read_state()
 
-    def _read_state(self) -> np.ndarray:
+    def _read_state(self) -> dict:
         """One device→host copy of the blocks' pose, velocity and overlap; keeps ``pose`` (centroids [B, 2] [m],
-        angles [B] [rad]) for the probes and the candidate-list check."""
+        angles [B] [rad]) for the probes and the candidate-list check, and the step's health and statistics."""
         K.pack_block_state(self.fields)
         table = self.fields.packed.to_numpy().astype(np.float64)
         self.pose = (table[:, 0:2], table[:, 2])
         self._velocity = (table[:, 3:5], table[:, 5])
-        return table
+        speed = np.linalg.norm(table[:, 3:5], axis=1) + self._radius * np.abs(table[:, 5])
+        return {"table": table, "speed": speed, "health": self._health(table, speed)}
 
-    def check_health(self) -> DEMReport:
-        """Max block-particle speed etc.; raises SimulationError naming the block on NaN, speed or overlap."""
-        f, s = self.fields, self.settings
-        table = self._read_state()
-        position, angle, velocity, omega = table[:, 0:2], table[:, 2], table[:, 3:5], table[:, 5]
-        overlap = table[:, 6]
+    def _health(self, table: np.ndarray, speed: np.ndarray) -> Health:
+        s = self.settings
+        position, angle, overlap = table[:, 0:2], table[:, 2], table[:, 6]
         overflow = int(table[0, 8])
-        speed = np.linalg.norm(velocity, axis=1) + self._radius * np.abs(omega)
         finite = np.isfinite(position).all(axis=1) & np.isfinite(angle) & np.isfinite(speed)
         where = f"after DEM step {self.steps}"
         if not finite.all():
             name = self.names[int(np.flatnonzero(~finite)[0])]
-            raise SimulationError(f"block '{name}' has a non-finite pose or velocity {where}; "
-                                  "raise dem.substeps or lower time.dt")
+            return Health(math.inf, f"block '{name}' has a non-finite pose or velocity {where}; "
+                          "raise dem.substeps or lower time.dt")
         fastest = int(np.argmax(speed))
         if speed[fastest] > s.max_speed:
-            raise SimulationError(
-                f"block '{self.names[fastest]}' moves at {speed[fastest]:.3g} m/s (> dem.max_speed = "
-                f"{s.max_speed:g}) {where}, at x={position[fastest, 0]:.4g} m, z={position[fastest, 1]:.4g} m; "
-                "the contacts are unstable: raise dem.substeps or lower dem.alpha_kn")
+            return Health(float(speed[fastest]),
+                          f"block '{self.names[fastest]}' moves at {speed[fastest]:.3g} m/s (> dem.max_speed = "
+                          f"{s.max_speed:g}) {where}, at x={position[fastest, 0]:.4g} m, z={position[fastest, 1]:.4g} "
+                          "m; the contacts are unstable: raise dem.substeps or lower dem.alpha_kn")
         deepest = int(np.argmax(overlap))
         if overlap[deepest] > s.max_overlap:
-            raise SimulationError(
-                f"block '{self.names[deepest]}' overlaps a partner by {overlap[deepest]:.3g} of the contact reach "
-                f"(> dem.max_overlap = {s.max_overlap:g}) {where}, at x={position[deepest, 0]:.4g} m, "
-                f"z={position[deepest, 1]:.4g} m; the springs are too soft for the impact: raise dem.alpha_kn "
-                "(and dem.substeps if the check asks)")
+            return Health(float(speed.max()),
+                          f"block '{self.names[deepest]}' overlaps a partner by {overlap[deepest]:.3g} of the contact "
+                          f"reach (> dem.max_overlap = {s.max_overlap:g}) {where}, at x={position[deepest, 0]:.4g} m, "
+                          f"z={position[deepest, 1]:.4g} m; the springs are too soft for the impact: raise "
+                          "dem.alpha_kn (and dem.substeps if the check asks)")
         if overflow:
-            raise SimulationError(
-                f"a block particle has {overflow} simultaneous contacts (capacity {HISTORY_SLOTS}) {where}; "
-                "blocks are interpenetrating: raise dem.alpha_kn or dem.substeps")
-        return DEMReport(float(speed.max()), int(table[:, 7].sum()), float(overlap.max()))
+            return Health(float(speed.max()),
+                          f"a block particle has {overflow} simultaneous contacts (capacity {HISTORY_SLOTS}) {where}; "
+                          "blocks are interpenetrating: raise dem.alpha_kn or dem.substeps")
+        return Health(float(speed.max()))
 
-    # --- output -------------------------------------------------------------------------------------------
-    def frame(self) -> dict[str, np.ndarray]:
-        """Host copy of the blocks' state, in block order (keys and units as ``recorders.base.BlockState``)."""
+    # --- the stage's reports ------------------------------------------------------------------------------
+    def check_health(self) -> Health:
+        return self._report["health"]
+
+    def stable_dt(self) -> float:
+        return self.settings.stable_dt(self._report["health"].max_speed)
+
+    def statistic_specs(self):
+        return STATISTICS
+
+    def statistics(self) -> dict[str, float]:
+        table = self._report["table"]
+        return {"block_max_speed": self._report["health"].max_speed, "contact_count": int(table[:, 7].sum()),
+                "max_overlap": float(table[:, 6].max())}
+
+    def step_view(self) -> dict[str, object]:
+        return {"block_pose": BlockPose(*self.pose)}
+
+    def frame(self) -> dict[str, object]:
+        """Host copy of the blocks' state, in block order."""
         f = self.fields
         fields = {"position": f.pos, "angle": f.angle, "velocity": f.vel, "angular_velocity": f.omega,
                   "contact_force": f.force_contact, "contact_torque": f.torque_contact,
                   "external_force": f.force_ext, "external_torque": f.torque_ext}
-        return {key: value.to_numpy().astype(np.float64) for key, value in fields.items()}
+        state = {key: value.to_numpy().astype(np.float64) for key, value in fields.items()}
+        points, forces = self.contacts()
+        return {"blocks": BlockState(**state, contact_points=points, contact_forces=forces,
+                                     particle_position=self.particle_positions())}
+
+    def counts(self) -> dict[str, int]:
+        f = self.fields
+        return {"blocks": f.block_count, "block_particles": f.particle_count, "supports": f.support_count}
 
     def contacts(self) -> tuple[np.ndarray, np.ndarray]:
         """(points [c, 2] [m], forces on the block particles [c, 2] [N/m]) of the last sub-step's contacts."""

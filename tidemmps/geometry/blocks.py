@@ -42,7 +42,7 @@ class BlockShape:
     velocity: np.ndarray
     angular_velocity: float
     fixed: bool
-    release_time: float = 0.0  # [s] held in place until then
+    release_time: float  # [s] held in place until then
 
     @property
     def particle_count(self) -> int:
@@ -88,8 +88,8 @@ def whole_spacings(length: float, spacing: float) -> int | None:
 
 
 def rectangle_shape(name: str, center, width: float, height: float, angle: float, spacing: float, *,
-                    density: float, velocity=(0.0, 0.0), angular_velocity: float = 0.0,
-                    fixed: bool = False, release_time: float = 0.0) -> BlockShape:
+                    density: float, velocity, angular_velocity: float, fixed: bool,
+                    release_time: float) -> BlockShape:
     """A ``width`` × ``height`` rectangle of particles (sides whole multiples of ``spacing``), centroid at ``center``."""
     nx, nz = whole_spacings(width, spacing), whole_spacings(height, spacing)
     if nx is None or nz is None:
@@ -103,8 +103,8 @@ def rectangle_shape(name: str, center, width: float, height: float, angle: float
                       np.asarray(velocity, float), float(angular_velocity), fixed, release_time)
 
 
-def polygon_shape(name: str, points, angle: float, spacing: float, *, density: float, velocity=(0.0, 0.0),
-                  angular_velocity: float = 0.0, fixed: bool = False, release_time: float = 0.0) -> BlockShape:
+def polygon_shape(name: str, points, angle: float, spacing: float, *, density: float, velocity,
+                  angular_velocity: float, fixed: bool, release_time: float) -> BlockShape:
     """Lattice sites (i + ½) d0 from the outline's lower-left corner that lie inside ``points``, rotated by ``angle``
     about their centroid."""
     points = np.asarray(points, float)
@@ -120,35 +120,38 @@ def polygon_shape(name: str, points, angle: float, spacing: float, *, density: f
                       np.asarray(velocity, float), float(angular_velocity), fixed, release_time)
 
 
-def row_shapes(row, spacing: float) -> list[BlockShape]:
-    """The blocks of a ``[[block_row]]``: rectangles resting on the left of the line start → end, layer by layer.
+def row_shapes(name: str, start, end, width: float, height: float, spacing: float, *, count: int, gap: float,
+               offset: float, clearance: float, layers: int, stagger: bool, density: float, velocity,
+               angular_velocity: float, fixed: bool, release_time: float) -> list[BlockShape]:
+    """Equal ``width`` × ``height`` rectangles side by side on the line ``start`` → ``end`` [m], resting on its left
+    side, layer by layer (``count`` per layer, 0 = as many as fit; ``gap`` between blocks, the first ``offset``
+    from start, the first layer ``clearance`` off the line). Block ``i`` of layer ``j`` is ``<name>_<j>_<i>``.
 
     A staggered (odd) layer is shifted by half a block and holds one block fewer than the layer below it.
     """
-    start, end = np.asarray(row.start, float), np.asarray(row.end, float)
+    start, end = np.asarray(start, float), np.asarray(end, float)
     length = float(np.linalg.norm(end - start))
     tangent = (end - start) / length
     normal = np.array([-tangent[1], tangent[0]])  # left of travel
     angle = float(np.arctan2(tangent[1], tangent[0]))
-    pitch = row.width + row.gap
+    pitch = width + gap
     shapes_: list[BlockShape] = []
     below = None
-    for layer in range(row.layers):
-        staggered = row.stagger and layer % 2 == 1
-        shift = row.offset + (0.5 * pitch if staggered else 0.0)
-        fit = int(np.floor((length - shift + row.gap) / pitch + 1e-9))
-        count = min(row.count, fit) if row.count else fit
+    for layer in range(layers):
+        staggered = stagger and layer % 2 == 1
+        shift = offset + (0.5 * pitch if staggered else 0.0)
+        fit = int(np.floor((length - shift + gap) / pitch + 1e-9))
+        per_layer = min(count, fit) if count else fit
         if staggered and below is not None:
-            count = min(count, below - 1)  # brickwork: a shifted layer never overhangs the layer below
-        below = count if not staggered else below
-        for index in range(count):
-            along = shift + index * pitch + 0.5 * row.width
-            across = row.clearance + (layer + 0.5) * row.height
+            per_layer = min(per_layer, below - 1)  # brickwork: a shifted layer never overhangs the layer below
+        below = per_layer if not staggered else below
+        for index in range(per_layer):
+            along = shift + index * pitch + 0.5 * width
+            across = clearance + (layer + 0.5) * height
             center = start + along * tangent + across * normal
             shapes_.append(rectangle_shape(
-                f"{row.name}_{layer}_{index}", center, row.width, row.height, angle, spacing,
-                density=row.density, velocity=row.velocity, angular_velocity=row.angular_velocity, fixed=row.fixed,
-                release_time=row.release_time))
+                f"{name}_{layer}_{index}", center, width, height, angle, spacing, density=density, velocity=velocity,
+                angular_velocity=angular_velocity, fixed=fixed, release_time=release_time))
     return shapes_
 
 
@@ -162,45 +165,6 @@ def support_points(points, spacing: float) -> np.ndarray:
         t = np.arange(1, count + 1) / count
         out.extend(a + t[:, None] * (b - a))
     return np.array(out)
-
-
-def block_spacing(scene) -> float:
-    """d0 [m]: ``dem.particle_spacing``, or the MPS spacing when that is 0."""
-    return scene.dem.particle_spacing or scene.mps.particle_spacing
-
-
-def block_shape(entry, spacing: float) -> list[BlockShape]:
-    """The block of one ``[[block]]`` entry, as a one-element list (like :func:`row_shapes`)."""
-    common = dict(density=entry.density, velocity=entry.velocity, angular_velocity=entry.angular_velocity,
-                  fixed=entry.fixed, release_time=entry.release_time)
-    angle = float(np.radians(entry.angle_deg))
-    if entry.kind == "rectangle":
-        return [rectangle_shape(entry.name, entry.center, entry.width, entry.height, angle, spacing, **common)]
-    return [polygon_shape(entry.name, entry.points, angle, spacing, **common)]
-
-
-def block_shapes(scene) -> list[BlockShape]:
-    """Every block of the scene, ``[[block]]`` entries first, then the ``[[block_row]]`` blocks, in file order."""
-    d0 = block_spacing(scene)
-    out: list[BlockShape] = []
-    for entry in scene.block:
-        out.extend(block_shape(entry, d0))
-    for row in scene.block_row:
-        out.extend(row_shapes(row, d0))
-    return out
-
-
-def wall_segments(scene) -> np.ndarray:
-    """Wall surfaces as segments [k, 2, 2] [m]: box and polygon edges, polyline pieces. Blocks touch these."""
-    segments = []
-    for wall in scene.wall:
-        if wall.kind == "polyline":
-            points = np.asarray(wall.points, float)
-            segments.extend(zip(points[:-1], points[1:]))
-        else:
-            points = np.asarray(wall.corners(), float)
-            segments.extend(zip(points, np.roll(points, -1, axis=0)))
-    return np.array(segments, dtype=float).reshape(-1, 2, 2)
 
 
 def upward_chains(outline, min_normal_z: float = 0.1) -> list[np.ndarray]:
@@ -227,13 +191,3 @@ def upward_chains(outline, min_normal_z: float = 0.1) -> list[np.ndarray]:
     if current:
         chains.append(np.array(current))
     return chains
-
-
-def scene_support_points(scene) -> np.ndarray:
-    """Centres [k, 2] [m] of every ``[[support]]`` disc and of the support discs on mounds with ``supports``."""
-    d0 = block_spacing(scene)
-    rows = [support_points(s.points, s.spacing or d0) for s in scene.support]
-    for mound in scene.mound:
-        if mound.supports:
-            rows += [support_points(chain, d0) for chain in upward_chains(mound.points)]
-    return np.concatenate(rows) if rows else np.zeros((0, 2))

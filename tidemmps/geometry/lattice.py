@@ -12,31 +12,14 @@ and polylines without special cases at corners.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
 
 import numpy as np
 from scipy import ndimage
 
-from tidemmps.geometry import shapes
-
-FLUID, WALL, DUMMY = 0, 1, 2
-KIND_NAMES = {FLUID: "fluid", WALL: "wall", DUMMY: "dummy"}
-
-
-@dataclass(frozen=True)
-class ParticleSet:
-    """Initial particles. position [m] ``[count, 2]``, velocity [m/s] ``[count, 2]``, kind ``[count]`` (int8)."""
-
-    position: np.ndarray
-    velocity: np.ndarray
-    kind: np.ndarray
-
-    @property
-    def count(self) -> int:
-        return len(self.kind)
-
-    def count_of(self, kind: int) -> int:
-        return int(np.count_nonzero(self.kind == kind))
+from tidemmps.contract.kinds import DUMMY, FLUID, WALL
+from tidemmps.contract.particles import ParticleSet
+from tidemmps.geometry.shapes import Box, Polyline, Region, Wall
 
 
 def wall_layer_counts(radius_density: float, radius_laplacian: float) -> tuple[int, int]:
@@ -50,21 +33,12 @@ def wall_layer_counts(radius_density: float, radius_laplacian: float) -> tuple[i
     return wall, total
 
 
-def region_mask(points: np.ndarray, region) -> np.ndarray:
-    """Mask of lattice points inside one scene region (fluid or wall primitive)."""
-    kind = region.kind
-    if kind == "box":
-        return shapes.inside_box(points, region.x_min, region.x_max, region.z_min, region.z_max)
-    if kind == "polygon":
-        return shapes.inside_polygon(points, np.asarray(region.points, dtype=float))
-    raise ValueError(f"unknown region kind {kind!r}")
-
-
-def build_particles(scene, wall_layers: int, total_layers: int) -> ParticleSet:
-    """Sample the scene's fluid regions (and filled mounds) and walls on the lattice of spacing
-    ``scene.mps.particle_spacing``. Blocks do not displace water: they are porous and invisible to the MPS sums."""
-    l0 = scene.mps.particle_spacing
-    d = scene.domain
+def build_particles(domain: Box, spacing: float, walls: Sequence[Wall], fluids: Sequence[tuple[Region, tuple]],
+                    wall_layers: int, total_layers: int) -> ParticleSet:
+    """Sample ``fluids`` (regions with their initial velocity [m/s], earlier ones first) and ``walls`` on the lattice
+    of ``spacing`` l0 [m] anchored at the ``domain``'s lower-left corner. Blocks do not displace water: they are
+    porous and invisible to the MPS sums."""
+    l0, d = spacing, domain
     pad = (total_layers + 1) * l0
     i = np.arange(int(np.floor(-pad / l0)), int(np.ceil((d.x_max - d.x_min + pad) / l0)))
     k = np.arange(int(np.floor(-pad / l0)), int(np.ceil((d.z_max - d.z_min + pad) / l0)))
@@ -75,13 +49,9 @@ def build_particles(scene, wall_layers: int, total_layers: int) -> ParticleSet:
     shape = grid_x.shape
 
     solid = np.zeros(len(points), dtype=bool)
-    for wall in scene.wall:
-        if wall.kind == "polyline":
-            solid |= shapes.right_of_polyline(points, np.asarray(wall.points, float), (total_layers + 0.5) * l0)
-        else:
-            solid |= region_mask(points, wall)
-    in_domain = shapes.inside_box(points, d.x_min, d.x_max, d.z_min, d.z_max)
-    wet = in_domain & ~solid
+    for wall in walls:
+        solid |= wall.solid(points, (total_layers + 0.5) * l0) if isinstance(wall, Polyline) else wall.contains(points)
+    wet = domain.contains(points) & ~solid
 
     depth = ndimage.distance_transform_edt(~wet.reshape(shape)).ravel()  # spacings to the nearest wet site
     eps = 1e-9
@@ -90,9 +60,9 @@ def build_particles(scene, wall_layers: int, total_layers: int) -> ParticleSet:
 
     is_fluid = np.zeros(len(points), dtype=bool)
     velocity = np.zeros_like(points)
-    for region in list(scene.fluid) + [m for m in scene.mound if m.fill]:
-        mask = wet & region_mask(points, region) & ~is_fluid
-        velocity[mask] = getattr(region, "velocity", (0.0, 0.0))
+    for region, region_velocity in fluids:
+        mask = wet & region.contains(points) & ~is_fluid
+        velocity[mask] = region_velocity
         is_fluid |= mask
 
     kind = np.full(len(points), -1, dtype=np.int8)

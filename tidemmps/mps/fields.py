@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import taichi as ti
 
+from tidemmps.mps.krylov import SparseSystem
+
 MPSConstants = ti.types.struct(
     l0=float,        # particle spacing [m]
     re_n=float,      # radius of number density and gradient [m]
@@ -33,11 +35,11 @@ MPSConstants = ti.types.struct(
 
 @ti.data_oriented
 class MPSFields:
-    """Per-particle work arrays of one MPS step. Shapes ``[count]`` unless noted; ``row_capacity`` PPE entries per row."""
+    """Per-particle work arrays of one MPS step, shapes ``[count]``, and the pressure equation ``system``
+    (at most ``row_capacity`` entries per row)."""
 
     def __init__(self, count: int, row_capacity: int):
         self.count = count
-        self.row_capacity = row_capacity
         self.const = MPSConstants.field(shape=())
         self.number_density = ti.field(float, count)        # n* [-]
         self.number_density_start = ti.field(float, count)  # nᵏ at the start of the step [-] (HS + ECS source)
@@ -46,20 +48,4 @@ class MPSFields:
         self.dv = ti.Vector.field(2, float, count)          # velocity increment [m/s]
         self.p_min = ti.field(float, count)                 # p̂_i [Pa]
         self.x_build = ti.Vector.field(2, float, count)     # positions at the last neighbour build [m]
-        # PPE in compressed sparse rows: A p = b, A = diag + off-diagonal entries; row i's entries are
-        # csr_col/csr_val[row_start[i]:row_start[i + 1]] (at most row_capacity per row), those with j > i first
-        self.diag = ti.field(float, count)                  # [1/m²]
-        self.rhs = ti.field(float, count)                   # [Pa/m²]
-        self.row_count = ti.field(ti.i32, count)
-        self.row_start = ti.field(ti.i32, count + 1)
-        self.upper_end = ti.field(ti.i32, count)  # row i's entries with column j > i come first, up to here
-        self.bandwidth = ti.field(ti.i32, ())     # max (j − i) over the entries
-        self.csr_col = ti.field(ti.i32, count * row_capacity)
-        self.csr_val = ti.field(float, count * row_capacity)  # off-diagonal entries, negative [1/m²]
-        # Krylov / Jacobi vectors
-        self.res = ti.field(float, count)
-        self.zvec = ti.field(float, count)
-        self.dir = ti.field(float, count)
-        self.adir = ti.field(float, count)
-        self.tmp = ti.field(float, count)
-        self.uvec = ti.field(float, count)
+        self.system = SparseSystem(count, row_capacity)     # A p = b: diag [1/m²], rhs [Pa/m²], entries [1/m²]

@@ -1,15 +1,23 @@
-"""Pointwise MPS building blocks (``@ti.func``), composed by the kernels.
+"""The pointwise MPS operators (``@ti.func``), composed by the kernels (``kernels_*.py``); docs/physics/mps.md §1–2.
 
-Notation: ``re`` effective radius [m]; ``w`` the Koshizuka–Oka (1996) weight ``re/r − 1``;
-kinds ``FLUID = 0``, ``WALL = 1``, ``DUMMY = 2``; surface flags ``UNKNOWN = 0`` (pressure solved),
-``SURFACE = 1`` (Dirichlet p = 0), ``EXCLUDED = 2`` (dummy: in number density only).
+Every operator is a sum over the neighbour list of particle ``i``, written as a *visit* of one neighbour ``j``
+folded over the list by :func:`fold_neighbors` (the one neighbour loop of the package). A visit has the signature
+``visit(state, f, c, i, j, acc) -> acc``: ``state`` the particle fields (``particles.state.ParticleState``), ``f``
+the solver's work fields (``mps.fields.MPSFields``), ``c`` the constants struct (``f.const[None]``, by value).
+Each operator is tested on its own against a host evaluation (``tests/unit/test_operators.py``).
+
+Notation (docs/notation.md): ``re`` effective radius [m]; ``w`` the Koshizuka–Oka (1996) weight ``re/r − 1``;
+``d = 2`` dimensions; surface flags ``UNKNOWN = 0`` (pressure solved), ``SURFACE = 1`` (Dirichlet p = 0),
+``EXCLUDED = 2`` (dummy: in the number density only).
 """
 
 import taichi as ti
 
-from tidemmps.geometry.lattice import DUMMY, FLUID, WALL  # noqa: F401  (one definition of the kind codes)
+from tidemmps.contract.kinds import DUMMY, FLUID
 
 UNKNOWN, SURFACE, EXCLUDED = 0, 1, 2
+
+GradientSums = ti.types.struct(grad=ti.types.vector(2, float), moment=ti.types.matrix(2, 2, float))
 
 
 @ti.func
@@ -19,3 +27,142 @@ def weight(r, re):
     if 0.0 < r < re:
         w = re / r - 1.0
     return w
+
+
+@ti.func
+def fold_neighbors(nb: ti.template(), i, visit: ti.template(), state: ti.template(), f: ti.template(), c, acc):
+    """acc ← visit(state, f, c, i, j, acc) for every j in the neighbour list of i, in list order."""
+    for k in range(nb.neighbor_count[i]):
+        acc = visit(state, f, c, i, nb.neighbors[i, k], acc)
+    return acc
+
+
+# --- number density and its time derivative ---------------------------------------------------------------------
+@ti.func
+def _visit_number_density(state: ti.template(), f: ti.template(), c, i, j, acc):
+    return acc + weight((state.x[j] - state.x[i]).norm(), c.re_n)
+
+
+@ti.func
+def number_density(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """n_i = Σ_j w(r_ij, re_n) over all neighbours (wall and dummy included)."""
+    return fold_neighbors(nb, i, _visit_number_density, state, f, c, 0.0)
+
+
+@ti.func
+def _visit_density_rate(state: ti.template(), f: ti.template(), c, i, j, acc):
+    d = state.x[j] - state.x[i]
+    r = d.norm()
+    if 0.0 < r < c.re_n:
+        acc -= c.re_n / (r * r * r) * d.dot(state.v[j] - state.v[i])
+    return acc
+
+
+@ti.func
+def density_rate(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """(Dn/Dt)_i = Σ_j (∂w/∂r)(r_ij) r_ij·u_ij / r_ij = −Σ_j (r_e/r_ij³) r_ij·u_ij over the neighbours within r_e of
+    the number density (docs/physics/mps.md §2.2); negative where the neighbours move apart."""
+    return fold_neighbors(nb, i, _visit_density_rate, state, f, c, 0.0)
+
+
+# --- divergence and Laplacian -------------------------------------------------------------------------------------
+@ti.func
+def _visit_divergence(state: ti.template(), f: ti.template(), c, i, j, acc):
+    d = state.x[j] - state.x[i]
+    r2 = d.dot(d)
+    w = weight(ti.sqrt(r2), c.re_n)
+    if w > 0.0:
+        acc += (state.v[j] - state.v[i]).dot(d) * w / r2
+    return acc
+
+
+@ti.func
+def divergence(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """⟨∇·u⟩_i = (d/n0) Σ_j (u_j − u_i)·r_ij w(r_ij, re_n) / r_ij² over all neighbours (docs/physics/mps.md §1.2)."""
+    return 2.0 / c.n0_n * fold_neighbors(nb, i, _visit_divergence, state, f, c, 0.0)
+
+
+@ti.func
+def _visit_velocity_laplacian(state: ti.template(), f: ti.template(), c, i, j, acc):
+    r = (state.x[j] - state.x[i]).norm()
+    return acc + (state.v[j] - state.v[i]) * weight(r, c.re_l)
+
+
+@ti.func
+def velocity_laplacian_sum(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """Σ_j (u_j − u_i) w(r_ij, re_l) over all neighbours: the Laplacian ⟨∇²u⟩_i is ``c.lap_coef`` = 2d/(λ n0) times
+    this (docs/physics/mps.md §1.2)."""
+    return fold_neighbors(nb, i, _visit_velocity_laplacian, state, f, c, ti.Vector([0.0, 0.0]))
+
+
+# --- pressure gradient ---------------------------------------------------------------------------------------------
+@ti.func
+def _visit_minimum_pressure(state: ti.template(), f: ti.template(), c, i, j, acc):
+    if state.kind[j] != DUMMY and (state.x[j] - state.x[i]).norm() < c.re_n:
+        acc = ti.min(acc, state.p[j])
+    return acc
+
+
+@ti.func
+def minimum_pressure(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """p̂_i = min(p_i, min_j p_j) over the non-dummy neighbours within re_n (Koshizuka et al. 1998)."""
+    return fold_neighbors(nb, i, _visit_minimum_pressure, state, f, c, state.p[i])
+
+
+@ti.func
+def _visit_gradient(state: ti.template(), f: ti.template(), c, i, j, acc):
+    if state.kind[j] != DUMMY:
+        d = state.x[j] - state.x[i]
+        r2 = d.dot(d)
+        r = ti.sqrt(r2)
+        if r < c.re_n:
+            dp = state.p[j] - f.p_min[i]
+            if c.cmps:
+                dp = state.p[i] + state.p[j] - f.p_min[i] - f.p_min[j]
+            w = weight(r, c.re_n)
+            acc.grad += dp / r2 * d * w
+            acc.moment += w / r2 * d.outer_product(d)
+    return acc
+
+
+@ti.func
+def gradient_sums(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """Over the non-dummy neighbours within re_n: ``grad`` = Σ_j Δp_ij r_ij w / r² with Δp_ij = p_j − p̂_i (KO98) or
+    (p_i + p_j) − (p̂_i + p̂_j) (CMPS, Khayyer & Gotoh 2008), and ``moment`` M = Σ_j w r_ij ⊗ r_ij / r²."""
+    zero = GradientSums(grad=ti.Vector([0.0, 0.0]), moment=ti.Matrix([[0.0, 0.0], [0.0, 0.0]]))
+    return fold_neighbors(nb, i, _visit_gradient, state, f, c, zero)
+
+
+@ti.func
+def pressure_gradient(sums, c, below_surface, min_determinant):
+    """⟨∇p⟩_i from its ``gradient_sums``: (d/n0) grad, or with the gradient correction (Khayyer & Gotoh 2011,
+    ``c.gc``) M⁻¹ grad below the free surface where det M exceeds ``min_determinant`` × the full lattice's (n0/2)².
+
+    M⁻¹ Σ … is exact for linear fields on any arrangement; on the lattice M = (n0/d) I, the plain normalisation.
+    """
+    scaled = (2.0 / c.n0_n) * sums.grad
+    half = 0.5 * c.n0_n
+    if c.gc and below_surface and sums.moment.determinant() > min_determinant * half * half:
+        scaled = sums.moment.inverse() @ sums.grad
+    return scaled
+
+
+# --- collision -------------------------------------------------------------------------------------------------------
+@ti.func
+def _visit_collision(state: ti.template(), f: ti.template(), c, i, j, acc):
+    d = state.x[j] - state.x[i]
+    r = d.norm()
+    if 0.0 < r < c.coll_dist:
+        n = d / r
+        approach = (state.v[j] - state.v[i]).dot(n)
+        if approach < 0.0:
+            share = 0.5 if state.kind[j] == FLUID else 1.0
+            acc += share * (1.0 + c.coll_e) * approach * n
+    return acc
+
+
+@ti.func
+def collision_impulse(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """Δu_i of the inelastic collision model (docs/physics/mps.md §1.6): for every neighbour closer than the collision
+    distance that approaches, (1+e)/2 (u_ij·n) n from a fluid partner, (1+e)(u_ij·n) n from a wall (infinite mass)."""
+    return fold_neighbors(nb, i, _visit_collision, state, f, c, ti.Vector([0.0, 0.0]))

@@ -1,4 +1,4 @@
-"""Permeable rubble mound (physics.md §4): quadratic drag on the water particles inside the mound polygons.
+"""Permeable rubble mound (docs/physics/mound.md): quadratic drag on the water particles inside the mound polygons.
 
 Per unit mass of water, F = −K |ū| ū with K = ½ C_Dm (1 − γ_m)/γ_m / d0 and ū the local mean velocity (Shepard
 average with W(r) = (1 − r/r_a)², r_a = 2.1 d0, over the particle itself and its fluid neighbours). It is applied
@@ -7,7 +7,7 @@ changed velocity:
 
     f(a) = 1 − a for a ≤ ½,   f(a) = 1/(4a) beyond   (continuous, decreasing, always in (0, 1]).
 
-Why not physics.md's semi-implicit u*/(1 + a): the pressure correction that follows restores what the drag
+Why not the semi-implicit u*/(1 + a) of the specification: the pressure correction that follows restores what the drag
 removed, so in steady flow the drag per step is u a/(1 + a)/Δt = K|u|u/(1 + a), too weak by the factor
 1/(1 + a) (measured: 11 % too little head loss through a duct at a = 0.12). With 1 − a the steady drag is exact;
 the explicit factor alone would overshoot (f < 0) for a > 1, so beyond a = ½ it continues as 1/(4a), which like
@@ -20,15 +20,10 @@ import numpy as np
 import taichi as ti
 
 from tidemmps import runtime
-from tidemmps.mps.operators import FLUID
+from tidemmps.contract.kinds import FLUID
+from tidemmps.mps.mound_law import MEAN_VELOCITY_RADIUS
+from tidemmps.mps.operators import fold_neighbors
 from tidemmps.runtime import real_dtype
-
-MEAN_VELOCITY_RADIUS = 2.1  # r_a / d0 of the local mean velocity (physics.md §4.2)
-
-
-def mound_drag_coefficient(drag_coefficient: float, porosity: float, spacing: float) -> float:
-    """K = ½ C_Dm (1 − γ)/γ / d0 [1/m]."""
-    return 0.5 * drag_coefficient * (1.0 - porosity) / porosity / spacing
 
 
 @ti.func
@@ -80,6 +75,24 @@ class MoundDrag:
         return self.inside.to_numpy() > 0
 
 
+@ti.func
+def _visit_mean_velocity(state: ti.template(), m: ti.template(), radius, i, j, acc):
+    """acc = (Σ W u_x, Σ W u_z, Σ W) over the fluid neighbours within ``radius``, W = (1 − r/r_a)²."""
+    r = (state.x[j] - state.x[i]).norm()
+    if state.kind[j] == FLUID and r < radius:
+        w = (1.0 - r / radius) ** 2
+        acc += ti.Vector([w * state.v[j][0], w * state.v[j][1], w])
+    return acc
+
+
+@ti.func
+def local_mean_velocity(state: ti.template(), nb: ti.template(), m: ti.template(), radius, i):
+    """ū_i: the Shepard average of the fluid velocities around i, i itself included with W = 1."""
+    acc = fold_neighbors(nb, i, _visit_mean_velocity, state, m, radius,
+                         ti.Vector([state.v[i][0], state.v[i][1], 1.0]))
+    return ti.Vector([acc[0], acc[1]]) / acc[2]
+
+
 @ti.kernel
 def _apply_mound_drag(state: ti.template(), nb: ti.template(), m: ti.template(), radius: float, dt: float):
     for i in range(state.count):
@@ -92,16 +105,7 @@ def _apply_mound_drag(state: ti.template(), nb: ti.template(), m: ti.template(),
                     m.inside[i] = mound + 1
                     k_drag = m.coefficient[mound]
             if k_drag > 0.0:
-                mean = state.v[i]
-                total = 1.0
-                for k in range(nb.neighbor_count[i]):
-                    j = nb.neighbors[i, k]
-                    r = (state.x[j] - state.x[i]).norm()
-                    if state.kind[j] == FLUID and r < radius:
-                        w = (1.0 - r / radius) ** 2
-                        mean += w * state.v[j]
-                        total += w
-                mean /= total
+                mean = local_mean_velocity(state, nb, m, radius, i)
                 m.dv[i] = state.v[i] * (drag_factor(dt * k_drag * mean.norm()) - 1.0)
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.count):

@@ -1,7 +1,9 @@
-"""Matrix-free solvers of the PPE inside Taichi kernels, warm-started from the previous pressure.
+"""The pressure solvers the scene chooses (``mps.pressure_solver``, ``mps.preconditioner``), warm-started from the
+previous pressure; their kernels are in ``krylov.py``.
 
 Both stop on the relative residual ‖b − A p‖ / ‖b‖ ≤ tolerance and report (iterations, final relative residual).
-A solver that cannot reach its tolerance raises ``PressureSolverError`` — never a silent stall.
+A solver that cannot reach its tolerance raises ``PressureSolverError`` — never a silent stall. A solver allocates
+its workspace for the system it is given on its first solve (or ``prepare``), once.
 """
 
 from __future__ import annotations
@@ -11,8 +13,7 @@ from dataclasses import dataclass
 
 from tidemmps import runtime
 from tidemmps.errors import SimulationError
-from tidemmps.mps import kernels_ppe as K
-
+from tidemmps.mps import krylov as K
 
 PRECONDITIONERS = ("jacobi", "ssor")
 
@@ -36,39 +37,62 @@ def _not_converged(name: str, iterations: int, residual: float, tolerance: float
         "or set mps.compressibility > 0 if water is trapped without a free surface")
 
 
-class ConjugateGradient:
-    """Preconditioned conjugate gradient (Hestenes & Stiefel 1952), warm-started.
+class _Solver:
+    name = ""
+    workspace = None  # the workspace class of the solver
 
-    ``preconditioner``: "jacobi" (diagonal) or "ssor" (symmetric successive over-relaxation with ``relaxation``
-    ω, serial by nature, so meant for the CPU). On CPU (``runtime.LIGHT_LOOPS_SERIAL``) the whole solve is one
-    serial kernel launch; Jacobi on a GPU is one launch of parallel loops per iteration.
-    """
-
-    name = "cg"
-
-    def __init__(self, tolerance: float, max_iterations: int, preconditioner: str = "jacobi",
-                 relaxation: float = 1.6):
-        if preconditioner not in PRECONDITIONERS:
-            raise ValueError(f"unknown preconditioner {preconditioner!r}; choose one of {', '.join(PRECONDITIONERS)}")
+    def __init__(self, tolerance: float, max_iterations: int):
         self.tolerance, self.max_iterations = tolerance, max_iterations
-        self.preconditioner, self.relaxation = preconditioner, relaxation
+        self._work = None
 
-    def solve(self, fields, x) -> SolveResult:
-        if self.preconditioner == "ssor":
-            totals = K.cg_solve_ssor(fields, x, self.tolerance**2, self.max_iterations, self.relaxation)
-        elif runtime.LIGHT_LOOPS_SERIAL:
-            totals = K.cg_solve_serial(fields, x, self.tolerance**2, self.max_iterations)
-        else:
-            return self._solve_parallel(fields, x)
-        iterations, rr, bb = int(totals[0]), float(totals[1]), float(totals[2])
+    def prepare(self, system: K.SparseSystem):
+        """The solver's workspace for ``system``, allocated on first use."""
+        if self._work is None or self._work_count != system.count:
+            self._work, self._work_count = self.workspace(system.count), system.count
+        return self._work
+
+    def _result(self, iterations: int, rr: float, bb: float) -> SolveResult:
         if bb == 0.0:
             return SolveResult(0, 0.0)
         if not math.isfinite(rr) or rr > self.tolerance**2 * bb:
             raise _not_converged(self.name, iterations, math.sqrt(rr / bb), self.tolerance)
         return SolveResult(iterations, math.sqrt(rr / bb))
 
-    def _solve_parallel(self, fields, x) -> SolveResult:
-        rz, bb, rr = K.cg_start(fields, x)
+
+class ConjugateGradient(_Solver):
+    """Preconditioned conjugate gradient (Hestenes & Stiefel 1952), warm-started.
+
+    ``preconditioner``: "jacobi" (diagonal) or "ssor" (symmetric successive over-relaxation with ``relaxation``
+    ω, serial by nature, so meant for the CPU). On CPU (``runtime.LIGHT_LOOPS_SERIAL``) the whole solve is one
+    serial kernel launch; Jacobi on a GPU is one launch of parallel loops per iteration (``parallel``: that path
+    on any backend, for its tests; default: the backend's).
+    """
+
+    name = "cg"
+
+    def __init__(self, tolerance: float, max_iterations: int, preconditioner: str, relaxation: float,
+                 parallel: bool | None = None):
+        if preconditioner not in PRECONDITIONERS:
+            raise ValueError(f"unknown preconditioner {preconditioner!r}; choose one of {', '.join(PRECONDITIONERS)}")
+        super().__init__(tolerance, max_iterations)
+        self.preconditioner, self.relaxation = preconditioner, relaxation
+        self.parallel = preconditioner == "jacobi" and (not runtime.LIGHT_LOOPS_SERIAL if parallel is None
+                                                        else parallel)
+        self.workspace = (K.SSORWork if preconditioner == "ssor" else K.ParallelWork if self.parallel
+                          else K.PipelinedWork)
+
+    def solve(self, system: K.SparseSystem, x) -> SolveResult:
+        work = self.prepare(system)
+        if self.parallel:
+            return self._solve_parallel(system, work, x)
+        if self.preconditioner == "ssor":
+            totals = K.cg_ssor(system, work, x, self.tolerance**2, self.max_iterations, self.relaxation)
+        else:
+            totals = K.cg_pipelined(system, work, x, self.tolerance**2, self.max_iterations)
+        return self._result(int(totals[0]), float(totals[1]), float(totals[2]))
+
+    def _solve_parallel(self, system, work, x) -> SolveResult:
+        rz, bb, rr = K.cg_start(system, work, x)
         if bb == 0.0:
             return SolveResult(0, 0.0)
         target = self.tolerance**2 * bb
@@ -76,22 +100,25 @@ class ConjugateGradient:
         while rr > target:
             if iterations >= self.max_iterations or not math.isfinite(rr):
                 raise _not_converged(self.name, iterations, math.sqrt(rr / bb), self.tolerance)
-            rz, rr = K.cg_iterate(fields, x, rz)
+            rz, rr = K.cg_iterate(system, work, x, rz)
             iterations += 1
         return SolveResult(iterations, math.sqrt(rr / bb))
 
 
-class Jacobi:
-    """Damped Jacobi iteration; the residual is checked every ``check_interval`` sweeps."""
+class Jacobi(_Solver):
+    """Damped Jacobi iteration with relaxation ω; the residual is checked every ``check_interval`` sweeps."""
 
     name = "jacobi"
     check_interval = 10
+    workspace = K.JacobiWork
 
-    def __init__(self, tolerance: float, max_iterations: int, relaxation: float = 1.0):
-        self.tolerance, self.max_iterations, self.relaxation = tolerance, max_iterations, relaxation
+    def __init__(self, tolerance: float, max_iterations: int, relaxation: float):
+        super().__init__(tolerance, max_iterations)
+        self.relaxation = relaxation
 
-    def solve(self, fields, x) -> SolveResult:
-        rr, bb = K.residual_norms(fields, x)
+    def solve(self, system: K.SparseSystem, x) -> SolveResult:
+        work = self.prepare(system)
+        rr, bb = K.residual_norms(system, x)
         if bb == 0.0:
             return SolveResult(0, 0.0)
         iterations = 0
@@ -100,9 +127,9 @@ class Jacobi:
                 raise _not_converged(self.name, iterations, math.sqrt(rr / bb), self.tolerance)
             sweeps = min(self.check_interval, self.max_iterations - iterations)
             for _ in range(sweeps):
-                K.jacobi_sweep(fields, x, self.relaxation)
+                K.jacobi_sweep(system, work, x, self.relaxation)
             iterations += sweeps
-            rr = K.residual_norms(fields, x)[0]
+            rr = K.residual_norms(system, x)[0]
         return SolveResult(iterations, math.sqrt(rr / bb))
 
 
@@ -113,10 +140,12 @@ def resolve_preconditioner(name: str) -> str:
     return name
 
 
-def make_pressure_solver(kind: str, tolerance: float, max_iterations: int, relaxation: float = 1.0,
-                         preconditioner: str = "jacobi", ssor_relaxation: float = 1.6):
-    if kind == "cg":
-        return ConjugateGradient(tolerance, max_iterations, resolve_preconditioner(preconditioner), ssor_relaxation)
-    if kind == "jacobi":
-        return Jacobi(tolerance, max_iterations, relaxation)
-    raise ValueError(f"unknown pressure solver {kind!r}")
+def make_pressure_solver(settings) -> _Solver:
+    """The solver of ``mps.pressure_solver`` with its settings (``MPSSettings``)."""
+    s = settings
+    if s.pressure_solver == "cg":
+        return ConjugateGradient(s.solver_tolerance, s.solver_max_iterations,
+                                 resolve_preconditioner(s.preconditioner), s.ssor_relaxation)
+    if s.pressure_solver == "jacobi":
+        return Jacobi(s.solver_tolerance, s.solver_max_iterations, s.jacobi_relaxation)
+    raise ValueError(f"unknown pressure solver {s.pressure_solver!r}")

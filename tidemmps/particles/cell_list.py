@@ -75,24 +75,32 @@ class CellList:
                     b -= 1
                 self.sorted[b + 1] = key
 
+    @ti.func
+    def fold_stencil(self, point, visit: ti.template(), data: ti.template(), i, acc):
+        """acc ← visit(data, point, i, j, acc) for every particle j in the 3 × 3 cells around ``point`` (the cell
+        walk every neighbour search uses), cell by cell and in index order within a cell."""
+        cc = self.cell_coords(point)
+        for dx, dz in ti.ndrange((-1, 2), (-1, 2)):
+            c = self.neighbor_cell(cc, dx, dz)
+            if c >= 0:
+                for s in range(self.cell_start[c], self.cell_start[c + 1]):
+                    acc = visit(data, point, i, self.sorted[s], acc)
+        return acc
+
+    @ti.func
+    def _visit_within_radius(self, x: ti.template(), point, i, j, count):
+        d = x[j] - point
+        if j != i and d.dot(d) < self.radius * self.radius:
+            if count < self.max_neighbors:
+                self.neighbors[i, count] = j
+            count += 1
+        return count
+
     @ti.kernel
     def _gather(self, x: ti.template(), n: ti.i32) -> ti.i32:
         overflow = 0
-        r2 = self.radius * self.radius
         for i in range(n):
-            xi = x[i]
-            ci = self.cell_coords(xi)
-            count = 0
-            for dx, dz in ti.ndrange((-1, 2), (-1, 2)):
-                c = self.neighbor_cell(ci, dx, dz)
-                if c >= 0:
-                    for s in range(self.cell_start[c], self.cell_start[c + 1]):
-                        j = self.sorted[s]
-                        d = x[j] - xi
-                        if j != i and d.dot(d) < r2:
-                            if count < self.max_neighbors:
-                                self.neighbors[i, count] = j
-                            count += 1
+            count = self.fold_stencil(x[i], self._visit_within_radius, x, i, 0)
             if count > self.max_neighbors:
                 overflow = ti.max(overflow, count)
                 count = self.max_neighbors

@@ -9,7 +9,7 @@ is always given in id order).
 import numpy as np
 import taichi as ti
 
-from tidemmps.geometry.lattice import ParticleSet
+from tidemmps.contract.particles import ParticleSet
 from tidemmps.runtime import real_dtype
 
 

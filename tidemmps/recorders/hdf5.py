@@ -1,42 +1,33 @@
 """HDF5 output of a run (``run.h5``), written incrementally so that a crashed run leaves a readable file.
 
 Every per-frame dataset is resizable along its first axis and grows by one row per frame; the file is flushed
-after every frame. Solver statistics are buffered and appended in blocks of :data:`SOLVER_BLOCK_STEPS` steps
-(and at close). Dataset handles are looked up once, at open. Every dataset carries a non-empty ``units`` attribute ("1" = dimensionless).
-The layout is documented in ``docs/output.md``.
+after every frame. Step statistics arrive in blocks (``record_steps``) and are appended as they come. Dataset
+handles are looked up once. Every dataset carries a non-empty ``units`` attribute ("1" = dimensionless).
+The layout is documented in ``docs/output.md``; :mod:`tidemmps.recorders.hdf5_reader` reads it back.
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from .base import PARTICLE_KIND_LEGEND, Recorder, RunInfo, Snapshot, StepStats
+from tidemmps.contract.frames import Snapshot, StepStats
+from tidemmps.contract.kinds import PARTICLE_KIND_LEGEND
+from tidemmps.contract.recorder import Recorder
+from tidemmps.contract.run_info import RunInfo, StatisticSpec
 
-__all__ = ["HDF5Recorder", "FORMAT", "SOLVER_BLOCK_STEPS", "SOLVER_DATASETS"]
+__all__ = ["HDF5Recorder", "FORMAT", "BLOCK_DATASETS", "LOAD_DATASETS", "solver_datasets"]
 
 _log = logging.getLogger(__name__)
 
 FORMAT = "tidemmps-run/1"
-SOLVER_BLOCK_STEPS = 200
 
-# StepStats field -> (dtype, units) of /solver/<field>.
-SOLVER_DATASETS: dict[str, tuple[type, str]] = {
-    "step": (np.int64, "1"),
-    "time": (np.float64, "s"),
-    "dt": (np.float64, "s"),
-    "ppe_iterations": (np.int64, "1"),
-    "ppe_residual": (np.float64, "1"),
-    "max_speed": (np.float64, "m/s"),
-    "particle_count": (np.int64, "1"),
-    "block_max_speed": (np.float64, "m/s"),
-    "contact_count": (np.int64, "1"),
-    "max_overlap": (np.float64, "1"),
-    "wave_max_elevation": (np.float64, "m"),
-}
+# The statistics of every step, whatever the stages: /solver/step, /solver/time, /solver/dt.
+STEP_STATISTICS = (StatisticSpec("step", "1", integer=True), StatisticSpec("time", "s"), StatisticSpec("dt", "s"))
 
 # BlockState field -> (row shape, units) of /blocks/<name>/<field>.
 BLOCK_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
@@ -49,8 +40,8 @@ BLOCK_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
     "external_force": ((2,), "N/m"),
     "external_torque": ((), "N m/m"),
 }
-# With water: the fluid load split into its parts (BlockState fields), /blocks/<name>/<field>.
-COUPLED_BLOCK_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
+# With water: the fluid load split into its parts (BlockLoads fields), /blocks/<name>/<field>.
+LOAD_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
     "pressure_force": ((2,), "N/m"),
     "pressure_torque": ((), "N m/m"),
     "drag_force": ((2,), "N/m"),
@@ -74,7 +65,6 @@ class HDF5Recorder(Recorder):
         self.path = Path(path)
         self._file: h5py.File | None = None
         self._info: RunInfo | None = None
-        self._pending_steps: list[StepStats] = []
         self._closed = False
         self._datasets: dict[str, h5py.Dataset] = {}
 
@@ -122,7 +112,7 @@ class HDF5Recorder(Recorder):
             if spec.component_units:
                 value.attrs["units"] = ", ".join(spec.component_units)
                 value.attrs["component_units"] = list(spec.component_units)
-            if spec.kind == "block_motion":
+            if spec.events:
                 _open_event_log(group)
 
         if info.blocks:
@@ -131,8 +121,8 @@ class HDF5Recorder(Recorder):
             self._open_waves(f, info)
 
         solver = f.create_group("solver")
-        for name, (dtype, units) in SOLVER_DATASETS.items():
-            _series(solver, name, (), dtype, units)
+        for spec in solver_datasets(info):
+            _series(solver, spec.name, (), np.int64 if spec.integer else np.float64, spec.units)
         f.flush()
 
     @staticmethod
@@ -184,21 +174,23 @@ class HDF5Recorder(Recorder):
 
     def _write_blocks(self, snap: Snapshot) -> None:
         info, state = self._info, snap.blocks
-        if state is None:
-            raise ValueError("snapshot has no block state but the run has blocks")
+        if state is None or (info.coupled and snap.loads is None):
+            raise ValueError("snapshot has no block state (or no fluid loads) but the run has blocks (in water)")
         _append(self._dataset("blocks/time"), snap.time)
+        parts = [(state, BLOCK_DATASETS)] + ([(snap.loads, LOAD_DATASETS)] if info.coupled else [])
         for index, spec in enumerate(info.blocks):
-            for name in _block_datasets(info):
-                _append(self._dataset(f"blocks/{spec.name}/{name}"),
-                        np.asarray(getattr(state, name), dtype=np.float64)[index])
+            for part, names in parts:
+                for name in names:
+                    _append(self._dataset(f"blocks/{spec.name}/{name}"),
+                            np.asarray(getattr(part, name), dtype=np.float64)[index])
         if info.block_particles and state.particle_position is not None:
             _append(self._dataset("blocks/particle_position"), state.particle_position)
 
-    def record_step(self, stats: StepStats) -> None:
-        self._pending_steps.append(stats)
-        if len(self._pending_steps) >= SOLVER_BLOCK_STEPS:
-            self._write_pending_steps()
-            self._require_file().flush()
+    def record_steps(self, steps: Sequence[StepStats]) -> None:
+        f = self._require_file()
+        for spec in solver_datasets(self._info):
+            _append_block(self._dataset(f"solver/{spec.name}"), np.array([s[spec.name] for s in steps]))
+        f.flush()
 
     def _dataset(self, path: str) -> h5py.Dataset:
         """The dataset at ``path``, its handle cached (a group lookup costs ~50 µs)."""
@@ -213,10 +205,10 @@ class HDF5Recorder(Recorder):
         _append(self._dataset("time"), snap.time)
         _append(self._dataset("step"), snap.step)
         if info.store_particles and info.particle_count > 0:
-            n = info.particle_count
-            _append(self._dataset("particles/position"), _checked(snap.position, (n, 2), "position"))
-            _append(self._dataset("particles/velocity"), _checked(snap.velocity, (n, 2), "velocity"))
-            _append(self._dataset("particles/pressure"), _checked(snap.pressure, (n,), "pressure"))
+            n, p = info.particle_count, snap.particles
+            _append(self._dataset("particles/position"), _checked(p.position, (n, 2), "position"))
+            _append(self._dataset("particles/velocity"), _checked(p.velocity, (n, 2), "velocity"))
+            _append(self._dataset("particles/pressure"), _checked(p.pressure, (n,), "pressure"))
         for name, value in snap.probes.items():
             spec = info.probe(name)
             _append(self._dataset(f"probes/{name}/time"), snap.time)
@@ -243,32 +235,25 @@ class HDF5Recorder(Recorder):
         if f is None:
             return
         try:
-            self._write_pending_steps(f)
-        except Exception as exc:  # the status and the frames already written are worth more than the tail
-            _log.error("%s: could not write the last solver statistics: %s", self.path, exc)
+            f.attrs["status"] = status
+        except Exception as exc:  # the frames already written are worth more than the status line
+            _log.error("%s: could not write the status: %s", self.path, exc)
         finally:
-            try:
-                f.attrs["status"] = status
-            finally:
-                f.close()
+            f.close()
 
     def _require_file(self) -> h5py.File:
         if self._file is None:
             raise RuntimeError(f"HDF5Recorder({self.path}) is not open")
         return self._file
 
-    def _write_pending_steps(self, f: h5py.File | None = None) -> None:
-        if not self._pending_steps:
-            return
-        if f is None:
-            f = self._require_file()
-        steps, self._pending_steps = self._pending_steps, []
-        for name in SOLVER_DATASETS:
-            _append_block(f[f"solver/{name}"], np.array([getattr(s, name) for s in steps]))
-
 
 def _block_datasets(info: RunInfo) -> dict[str, tuple[tuple[int, ...], str]]:
-    return {**BLOCK_DATASETS, **(COUPLED_BLOCK_DATASETS if info.coupled else {})}
+    return {**BLOCK_DATASETS, **(LOAD_DATASETS if info.coupled else {})}
+
+
+def solver_datasets(info: RunInfo) -> tuple[StatisticSpec, ...]:
+    """The /solver datasets of a run: step, time, dt and the statistics its stages report."""
+    return STEP_STATISTICS + tuple(info.statistics)
 
 
 def _open_event_log(group: h5py.Group) -> None:

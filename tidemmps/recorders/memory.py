@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Sequence
+
 import numpy as np
 
-from .base import BlockState, Recorder, RunInfo, Snapshot, StepStats, WaveFrame
+from tidemmps.contract.frames import Snapshot, StepStats
+from tidemmps.contract.recorder import Recorder
+from tidemmps.contract.run_info import RunInfo
 
 __all__ = ["MemoryRecorder"]
 
@@ -21,26 +26,11 @@ class MemoryRecorder(Recorder):
     def open(self, info: RunInfo) -> None:
         self.info = info
 
-    def record_step(self, stats: StepStats) -> None:
-        self.steps.append(stats)
+    def record_steps(self, steps: Sequence[StepStats]) -> None:
+        self.steps.extend(steps)
 
     def record_frame(self, snap: Snapshot) -> None:
-        # Copies: a simulation may hand out views of buffers it reuses for the next frame.
-        self.frames.append(Snapshot(
-            step=snap.step, time=snap.time,
-            position=np.array(snap.position, dtype=np.float64),
-            velocity=np.array(snap.velocity, dtype=np.float64),
-            pressure=np.array(snap.pressure, dtype=np.float64),
-            probes={name: np.array(value, dtype=np.float64) for name, value in snap.probes.items()},
-            blocks=None if snap.blocks is None else BlockState(**{
-                key: None if value is None else np.array(value, dtype=np.float64)
-                for key, value in vars(snap.blocks).items()}),
-            events=tuple(snap.events),
-            mound_mask=None if snap.mound_mask is None else np.array(snap.mound_mask),
-            band_mask=None if snap.band_mask is None else np.array(snap.band_mask),
-            waves=None if snap.waves is None else WaveFrame(snap.waves.time, np.array(snap.waves.eta),
-                                                            np.array(snap.waves.discharge)),
-        ))
+        self.frames.append(copy.deepcopy(snap))  # a simulation may hand out views of buffers it reuses
 
     def close(self, status: str) -> None:
         if self.status is None:
@@ -68,10 +58,11 @@ class MemoryRecorder(Recorder):
         return t, values
 
     def block_series(self, name: str, quantity: str) -> tuple[np.ndarray, np.ndarray]:
-        """(times [s], values [k, ...]) of one ``BlockState`` field of block ``name`` over the frames."""
+        """(times [s], values [k, ...]) of one ``BlockState`` or ``BlockLoads`` field of block ``name``."""
         index = [b.name for b in self.info.blocks].index(name)
         t = np.array([f.time for f in self.frames], dtype=np.float64)
-        return t, np.array([getattr(f.blocks, quantity)[index] for f in self.frames], dtype=np.float64)
+        part = "blocks" if hasattr(self.frames[0].blocks, quantity) else "loads"
+        return t, np.array([getattr(getattr(f, part), quantity)[index] for f in self.frames], dtype=np.float64)
 
     def wave_series(self) -> tuple[np.ndarray, np.ndarray]:
         """(times [s] [k], η [k, cells] m) of the Boussinesq grid over the frames."""
@@ -82,9 +73,7 @@ class MemoryRecorder(Recorder):
         """Every event of the run, in order."""
         return [event for f in self.frames for event in f.events]
 
-    def solver_series(self, field: str) -> tuple[np.ndarray, np.ndarray]:
-        """(times [s], values) of one StepStats field over all recorded steps."""
-        if field not in StepStats.__dataclass_fields__:
-            raise KeyError(f"StepStats has no field {field!r}")
+    def solver_series(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(times [s], values) of one step statistic (``dt``, ``ppe_iterations``, …) over all recorded steps."""
         t = np.array([s.time for s in self.steps], dtype=np.float64)
-        return t, np.array([getattr(s, field) for s in self.steps])
+        return t, np.array([s[name] for s in self.steps])

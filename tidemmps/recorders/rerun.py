@@ -27,8 +27,9 @@ documented in ``docs/output.md``; in short:
   turning it z-up); below it, in true (x, η) metres: ``waves/eta`` LineStrips2D per frame, the surface elevation
   at the cell centres; static ``waves/bed`` (at −h), ``waves/still_water`` (η = 0) and ``waves/gauges`` (a
   vertical mark per water_level gauge, labelled)
-- ``solver/<field>``  Scalars per step: ppe_iterations, ppe_residual, dt, max_speed, particle_count (with fluid);
-  block_max_speed, contact_count, max_overlap (with blocks); wave_max_elevation (with waves)
+- ``solver/<field>``  Scalars per step: dt, and the statistics of the run's stages: ppe_iterations, ppe_residual,
+  max_speed, particle_count (with fluid); block_max_speed, contact_count, max_overlap (with blocks);
+  wave_max_elevation (with waves)
 
 Everything under ``world`` is logged in simulation coordinates (x, z) [m]. Rerun's 2D views draw +y downwards
 and have no setting for the opposite, so the static transform on ``world`` scales y by -1 and the 2D view's
@@ -44,32 +45,23 @@ from __future__ import annotations
 import datetime
 import socket
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .base import DUMMY, FLUID, WALL, Recorder, RunInfo, Snapshot, StepStats
-from .colors import map_scalar_to_rgb
+from tidemmps.contract.frames import Snapshot, StepStats
+from tidemmps.contract.kinds import DUMMY, FLUID, WALL
+from tidemmps.contract.recorder import Recorder
+from tidemmps.contract.run_info import RunInfo
+from tidemmps.recorders.colors import map_scalar_to_rgb
 
-__all__ = ["RerunRecorder", "viewer_listening", "build_blueprint", "SOLVER_SERIES", "DEFAULT_PORT"]
+__all__ = ["RerunRecorder", "viewer_listening", "build_blueprint", "solver_series", "DEFAULT_PORT"]
 
 DEFAULT_PORT = 9876
 VIEWER_PROBE_TIMEOUT_S = 0.2
-SOLVER_BLOCK_STEPS = 200  # solver statistics are sent in columns of this many steps (and at every frame)
-
-# StepStats field -> units, in the order of the solver plots.
-SOLVER_SERIES: dict[str, str] = {
-    "ppe_iterations": "1",
-    "ppe_residual": "1",
-    "dt": "s",
-    "max_speed": "m/s",
-    "particle_count": "1",
-}
-FLUID_SERIES = ("ppe_iterations", "ppe_residual", "max_speed", "particle_count")
-BLOCK_SERIES: dict[str, str] = {"block_max_speed": "m/s", "contact_count": "1", "max_overlap": "1"}
-WAVE_SERIES: dict[str, str] = {"wave_max_elevation": "m"}
 WAVE_COLOR = (60, 130, 230)
 BED_COLOR = (140, 110, 70)
 GAUGE_COLOR = (230, 80, 60)
@@ -129,7 +121,6 @@ class RerunRecorder(Recorder):
         self._info: RunInfo | None = None
         self._fluid: np.ndarray | None = None
         self._radius = 0.0
-        self._pending_steps: list[StepStats] = []
 
     def open(self, info: RunInfo) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -228,38 +219,23 @@ class RerunRecorder(Recorder):
                 rec.log(f"blocks/{quantity}/{spec.name}", rr.SeriesLines(names=[f"{spec.name} [{units}]"]),
                         static=True)
 
-    def record_step(self, stats: StepStats) -> None:
-        self._pending_steps.append(stats)
-        if len(self._pending_steps) >= SOLVER_BLOCK_STEPS:
-            self._send_pending_steps()
+    def record_steps(self, steps: Sequence[StepStats]) -> None:
+        rec = self._require_open()
+        indexes = [
+            rr.TimeColumn("step", sequence=np.array([s.step for s in steps], dtype=np.int64)),
+            rr.TimeColumn("sim_time", duration=np.array([s.time for s in steps], dtype=np.float64)),
+        ]
+        for field in solver_series(self._info):
+            values = np.array([s[field] for s in steps], dtype=np.float64)
+            rec.send_columns(f"solver/{field}", indexes=indexes, columns=rr.Scalars.columns(scalars=values))
 
     def record_frame(self, snap: Snapshot) -> None:
         rec = self._require_open()
         info = self._info
         rec.set_time("step", sequence=int(snap.step))
         rec.set_time("sim_time", duration=float(snap.time))
-        position = np.asarray(snap.position)
-        pressure = np.asarray(snap.pressure)
-        if position.shape != (info.particle_count, 2) or pressure.shape != (info.particle_count,):
-            raise ValueError(f"snapshot position {position.shape} / pressure {pressure.shape} do not match "
-                             f"particle_count {info.particle_count}")
-        fluid = self._fluid
-        in_mound = np.zeros(len(fluid), dtype=bool) if snap.mound_mask is None else np.asarray(snap.mound_mask)[fluid]
-        scale = float(info.pressure_color_max)
-        water = fluid[~in_mound]
-        if len(fluid):
-            colors = map_scalar_to_rgb(pressure[water], 0.0, scale)
-            rec.log("world/fluid", rr.Points2D(position[water].astype(np.float32), colors=colors,
-                                               radii=self._radius))
-        if info.mound_polygons:
-            mound = fluid[in_mound]
-            tint = (0.5 * map_scalar_to_rgb(pressure[mound], 0.0, scale) + 0.5 * np.array(MOUND_COLOR)).astype(np.uint8)
-            rec.log("world/mound_water", rr.Points2D(position[mound].astype(np.float32), colors=tint,
-                                                     radii=self._radius))
-        if snap.band_mask is not None:
-            band = np.flatnonzero(np.asarray(snap.band_mask))
-            rec.log("world/band", rr.Points2D(position[band].astype(np.float32), colors=[BAND_COLOR],
-                                              radii=0.6 * float(info.particle_spacing), draw_order=DRAW_BAND))
+        if snap.particles is not None:
+            self._log_particles(snap)
         for name, value in snap.probes.items():
             spec = info.probe(name)  # KeyError for an undeclared probe
             value = np.asarray(value, dtype=np.float64).reshape(-1)
@@ -279,7 +255,32 @@ class RerunRecorder(Recorder):
             rec.set_time("sim_time", duration=float(event.time))
             rec.log(f"events/{event.probe}", rr.TextLog(event.message, level="INFO"))
         rec.set_time("sim_time", duration=float(snap.time))
-        self._send_pending_steps()
+
+    def _log_particles(self, snap: Snapshot) -> None:
+        rec, info, particles = self._rec, self._info, snap.particles
+        position, pressure = np.asarray(particles.position), np.asarray(particles.pressure)
+        if position.shape != (info.particle_count, 2) or pressure.shape != (info.particle_count,):
+            raise ValueError(f"snapshot position {position.shape} / pressure {pressure.shape} do not match "
+                             f"particle_count {info.particle_count}")
+        fluid = self._fluid
+        mask = particles.mound_mask
+        in_mound = np.zeros(len(fluid), dtype=bool) if mask is None else np.asarray(mask)[fluid]
+        scale = float(info.pressure_color_max)
+        water = fluid[~in_mound]
+        if len(fluid):
+            colors = map_scalar_to_rgb(pressure[water], 0.0, scale)
+            rec.log("world/fluid", rr.Points2D(position[water].astype(np.float32), colors=colors,
+                                               radii=self._radius))
+        if info.mound_polygons:
+            mound = fluid[in_mound]
+            tint = (0.5 * map_scalar_to_rgb(pressure[mound], 0.0, scale) + 0.5 * np.array(MOUND_COLOR)).astype(np.uint8)
+            rec.log("world/mound_water", rr.Points2D(position[mound].astype(np.float32), colors=tint,
+                                                     radii=self._radius))
+        band_mask = snap.loads.band_mask if snap.loads is not None else None
+        if band_mask is not None:
+            band = np.flatnonzero(np.asarray(band_mask))
+            rec.log("world/band", rr.Points2D(position[band].astype(np.float32), colors=[BAND_COLOR],
+                                              radii=0.6 * float(info.particle_spacing), draw_order=DRAW_BAND))
 
     def _log_blocks(self, snap: Snapshot) -> None:
         rec, info, state = self._rec, self._info, snap.blocks
@@ -295,12 +296,13 @@ class RerunRecorder(Recorder):
             values = {"x": x, "z": z, "angle": np.degrees(angle), "speed": speed[index],
                       "contact_force": force[index], "contact_torque": state.contact_torque[index]}
             if info.coupled:
+                loads = snap.loads
                 values.update(
-                    pressure_force_x=state.pressure_force[index, 0], pressure_force_z=state.pressure_force[index, 1],
-                    drag_force_x=state.drag_force[index, 0], drag_force_z=state.drag_force[index, 1],
+                    pressure_force_x=loads.pressure_force[index, 0], pressure_force_z=loads.pressure_force[index, 1],
+                    drag_force_x=loads.drag_force[index, 0], drag_force_z=loads.drag_force[index, 1],
                     contact_force_x=state.contact_force[index, 0], contact_force_z=state.contact_force[index, 1],
-                    pressure_torque=state.pressure_torque[index], drag_torque=state.drag_torque[index],
-                    buoyancy_reference=state.buoyancy_reference[index])
+                    pressure_torque=loads.pressure_torque[index], drag_torque=loads.drag_torque[index],
+                    buoyancy_reference=loads.buoyancy_reference[index])
             for quantity, value in values.items():
                 rec.log(f"blocks/{quantity}/{spec.name}", rr.Scalars([float(value)]))
         points, forces = np.asarray(state.contact_points), np.asarray(state.contact_forces)
@@ -315,31 +317,13 @@ class RerunRecorder(Recorder):
 
     def close(self, status: str) -> None:
         rec, self._rec = self._rec, None
-        if rec is None:
-            return
-        try:
-            self._send_pending_steps(rec)
-        finally:
+        if rec is not None:
             rec.disconnect()  # writes the footer; without it readers cannot index the file
 
     def _require_open(self) -> rr.RecordingStream:
         if self._rec is None:
             raise RuntimeError(f"RerunRecorder({self.path}) is not open")
         return self._rec
-
-    def _send_pending_steps(self, rec: rr.RecordingStream | None = None) -> None:
-        if not self._pending_steps:
-            return
-        if rec is None:
-            rec = self._require_open()
-        steps, self._pending_steps = self._pending_steps, []
-        indexes = [
-            rr.TimeColumn("step", sequence=np.array([s.step for s in steps], dtype=np.int64)),
-            rr.TimeColumn("sim_time", duration=np.array([s.time for s in steps], dtype=np.float64)),
-        ]
-        for field in solver_series(self._info):
-            values = np.array([getattr(s, field) for s in steps], dtype=np.float64)
-            rec.send_columns(f"solver/{field}", indexes=indexes, columns=rr.Scalars.columns(scalars=values))
 
 
 def block_quantities(info: RunInfo) -> dict[str, str]:
@@ -348,13 +332,8 @@ def block_quantities(info: RunInfo) -> dict[str, str]:
 
 
 def solver_series(info: RunInfo) -> dict[str, str]:
-    """The solver statistics that mean something for this run (PPE only with fluid, contacts only with blocks)."""
-    series = {field: units for field, units in SOLVER_SERIES.items() if info.has_fluid or field not in FLUID_SERIES}
-    if info.blocks:
-        series.update(BLOCK_SERIES)
-    if info.waves is not None:
-        series.update(WAVE_SERIES)
-    return series
+    """The step statistics plotted for this run: whatever its stages report, then dt, with their units."""
+    return {**{spec.name: spec.units for spec in info.statistics}, "dt": "s"}
 
 
 def build_blueprint(info: RunInfo) -> rrb.Blueprint:
@@ -391,7 +370,7 @@ def build_blueprint(info: RunInfo) -> rrb.Blueprint:
             *[rrb.TimeSeriesView(name=f"blocks: {quantity} [{units}]", origin=f"/blocks/{quantity}")
               for quantity, units in block_quantities(info).items()],
             name="blocks", active_tab=0))
-    events = [f"/events/{spec.name}" for spec in info.probes if spec.kind == "block_motion"]
+    events = [f"/events/{spec.name}" for spec in info.probes if spec.events]
     if events:
         block_views.append(rrb.TextLogView(name="events", origin="/events"))
     plots = rrb.Vertical(*probe_views, *block_views, solver_views)

@@ -12,7 +12,7 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Field, field_validator, model_validator
 
-from tidemmps.scene.base import Point, SceneModel
+from tidemmps.contract.tables import Point, SceneModel
 from tidemmps.scene.regions import WallPolyline, require_non_zero_area
 
 BLOCK_NAME_PATTERN = r"^[A-Za-z0-9_-]+$"

@@ -11,7 +11,7 @@ from typing import Literal
 
 from pydantic import Field, field_validator
 
-from tidemmps.scene.base import Point, SceneModel
+from tidemmps.contract.tables import Point, SceneModel
 from tidemmps.scene.regions import require_non_zero_area
 
 

@@ -6,7 +6,7 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Field, field_validator
 
-from tidemmps.scene.base import Point, SceneModel, require_above_min
+from tidemmps.contract.tables import Point, SceneModel, require_above_min
 
 
 def require_non_zero_area(points: list[list[float]]) -> list[list[float]]:

@@ -4,7 +4,7 @@ Each TOML table is one pydantic model; arrays of tables (``[[fluid]]``, ``[[wall
 variant with ``kind`` (a discriminated union). Every model forbids unknown keys and is strict: no string-to-number
 or bool-to-number coercion, and ``nan``/``inf`` are rejected. Values are SI: lengths [m], times [s], pressures [Pa].
 Checks on one table live on its model; checks across tables (regions inside the domain, unique probe names) live
-on :class:`Scene`. Region and probe variants live in ``regions.py`` and ``probes.py``; nothing here reads
+on :class:`Scene`. Region variants live in ``regions.py``, probe tables beside their probes (``tidemmps.diagnostics.probes``); nothing here reads
 files (see ``loader.py``).
 """
 
@@ -15,22 +15,21 @@ from typing import Literal, get_args, get_origin
 from pydantic import Field, PrivateAttr, ValidationInfo, field_validator, model_validator
 from pydantic_core import PydanticUndefined
 
-from tidemmps.scene.base import Point, SceneModel, SceneValueError, inline_toml, require_above_min, table_model
+from tidemmps.contract.tables import Point, SceneModel, SceneValueError, require_above_min
+from tidemmps.scene.base import inline_toml, table_model
 from tidemmps.scene.blocks import Block, BlockPolygon, BlockRectangle, BlockRow, DEMConfig, Support
 from tidemmps.scene.coupling import CouplingConfig, Mound
-from tidemmps.scene.probes import (
-    PROBE_NAME_PATTERN, BlockMotionProbe, BlockPoseProbe, ColumnHeightProbe, FrontProbe, PressureProbe, Probe,
-    VelocityProbe, WaterLevelProbe,
-)
-from tidemmps.scene.waves import BoussinesqConfig, WaveMaker
+from tidemmps.scene.geometry import block_spacing, entry_shapes, has_fluid
+from tidemmps.scene.probes import ProbeTable
 from tidemmps.scene.regions import FluidBox, FluidPolygon, FluidRegion, WallBox, WallPolygon, WallPolyline, WallRegion
+from tidemmps.scene.waves import BoussinesqConfig, WaveMaker
 
 __all__ = [
     "SCHEMA_VERSION", "LIST_VARIANTS", "Scene", "DomainConfig", "TimeConfig", "PhysicsConfig", "MPSConfig",
     "OutputConfig", "FluidBox", "FluidPolygon", "FluidRegion", "WallBox", "WallPolygon", "WallPolyline",
-    "WallRegion", "PressureProbe", "VelocityProbe", "WaterLevelProbe", "FrontProbe", "ColumnHeightProbe", "Probe",
-    "PROBE_NAME_PATTERN", "DEMConfig", "Block", "BlockRectangle", "BlockPolygon", "BlockRow", "Support",
-    "BlockPoseProbe", "BlockMotionProbe", "CouplingConfig", "Mound", "BoussinesqConfig", "WaveMaker", "Point", "SceneModel", "SceneValueError", "schema_reference_markdown",
+    "WallRegion", "ProbeTable", "DEMConfig", "Block", "BlockRectangle", "BlockPolygon", "BlockRow", "Support",
+    "CouplingConfig", "Mound", "BoussinesqConfig", "WaveMaker", "Point", "SceneModel", "SceneValueError",
+    "schema_reference_markdown",
 ]
 
 SCHEMA_VERSION = 1
@@ -68,6 +67,8 @@ class TimeConfig(SceneModel):
     dt: float = Field(1e-3, gt=0, description="Maximum time step [s]; must be <= stop. The step adapts down.")
     courant: float = Field(0.2, gt=0, le=1, description="Maximum Courant number max|u| dt / l0 [-].")
     viscous_number: float = Field(0.2, gt=0, le=0.5, description="Maximum viscous number nu dt / l0^2 [-].")
+    wall_time_limit: float = Field(0.0, ge=0, description="End the run cleanly (status 'stopped') after this much "
+                                   "wall-clock time [s]; 0 = no limit.")
 
     @field_validator("dt")
     @classmethod
@@ -172,7 +173,7 @@ def _variants(union: object) -> dict[str, type[SceneModel]]:
 LIST_VARIANTS: dict[str, dict[str, type[SceneModel]]] = {
     "fluid": _variants(FluidRegion),
     "wall": _variants(WallRegion),
-    "probe": _variants(Probe),
+    "probe": _variants(ProbeTable),
     "block": _variants(Block),
     "wave_maker": _variants(WaveMaker),
 }
@@ -195,7 +196,7 @@ class Scene(SceneModel):
     coupling: CouplingConfig = Field(default_factory=CouplingConfig, description="Water-block coupling.")
     fluid: list[FluidRegion] = Field(default_factory=list, description="Regions filled with fluid.")
     wall: list[WallRegion] = Field(default_factory=list, description="Solid walls.")
-    probe: list[Probe] = Field(default_factory=list, description="Measurements recorded at every output frame.")
+    probe: list[ProbeTable] = Field(default_factory=list, description="Measurements recorded at every output frame.")
     block: list[Block] = Field(default_factory=list, description="Rigid blocks, one per entry.")
     block_row: list[BlockRow] = Field(default_factory=list, description="Rows and layers of equal blocks along a line.")
     support: list[Support] = Field(default_factory=list, description="Fixed rows of support discs for blocks.")
@@ -246,7 +247,7 @@ class Scene(SceneModel):
                 self._check_gauge_position(index, probe)
             else:
                 self._check_probe_position(index, probe)
-            if probe.kind.startswith("block_") and not blocks:
+            if probe.needs_blocks and not blocks:
                 raise SceneValueError(f"probe[{index}].kind", f"'{probe.kind}' needs blocks; the scene has none")
             for name in getattr(probe, "blocks", None) or ([probe.block] if hasattr(probe, "block") else []):
                 if name not in blocks:
@@ -256,15 +257,13 @@ class Scene(SceneModel):
 
     def _check_blocks(self) -> set[str]:
         """Blocks buildable on the d0 lattice, uniquely named, inside the domain; returns the block names."""
-        from tidemmps.geometry.blocks import block_shape, block_spacing, row_shapes
-
         spacing = block_spacing(self)
-        sources = [(f"block[{i}]", block, block_shape) for i, block in enumerate(self.block)]
-        sources += [(f"block_row[{i}]", row, row_shapes) for i, row in enumerate(self.block_row)]
+        sources = [(f"block[{i}]", block) for i, block in enumerate(self.block)]
+        sources += [(f"block_row[{i}]", row) for i, row in enumerate(self.block_row)]
         seen: set[str] = set()
-        for key, entry, build in sources:
+        for key, entry in sources:
             try:
-                shapes = build(entry, spacing)
+                shapes = entry_shapes(entry, spacing)
             except ValueError as exc:
                 raise SceneValueError(key, str(exc)) from None
             if not shapes:
@@ -277,11 +276,6 @@ class Scene(SceneModel):
                     raise SceneValueError(key, f"block '{shape.name}' lies outside the domain {self.domain.describe()}")
         return seen
 
-    @property
-    def has_mps_water(self) -> bool:
-        """Whether the scene has MPS water: fluid regions or filled mounds."""
-        return bool(self.fluid) or any(m.fill for m in self.mound)
-
     def _check_waves(self, blocks: set[str]) -> None:
         """Wave makers need the wave model and lie on its grid, outside the sponges; the wave model runs alone."""
         waves = self.boussinesq
@@ -289,7 +283,7 @@ class Scene(SceneModel):
             if self.wave_maker:
                 raise SceneValueError("wave_maker[0]", "wave makers need a [boussinesq] table")
             return
-        if self.has_mps_water or blocks:
+        if has_fluid(self) or blocks:
             raise SceneValueError("boussinesq", "the wave model runs on its own for now: coupling it to MPS water "
                                   "and blocks is not built yet (remove [[fluid]], mounds and blocks, or [boussinesq])")
         for index, maker in enumerate(self.wave_maker):
@@ -297,13 +291,13 @@ class Scene(SceneModel):
                 raise SceneValueError(f"wave_maker[{index}].x", f"{maker.x:g} must lie on the wave grid "
                                       f"[{waves.x_min:g}, {waves.x_max:g}] outside the sponges")
 
-    def _check_gauge_position(self, index: int, probe: Probe) -> None:
+    def _check_gauge_position(self, index: int, probe: ProbeTable) -> None:
         waves = self.boussinesq
         if not waves.x_min <= probe.x <= waves.x_max:
             raise SceneValueError(f"probe[{index}].x", f"{probe.x:g} lies outside the wave grid "
                                   f"[{waves.x_min:g}, {waves.x_max:g}]")
 
-    def _check_probe_position(self, index: int, probe: Probe) -> None:
+    def _check_probe_position(self, index: int, probe: ProbeTable) -> None:
         domain = self.domain
         for key, low, high in (
             ("x", domain.x_min, domain.x_max),

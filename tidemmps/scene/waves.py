@@ -10,7 +10,7 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
-from tidemmps.scene.base import Point, SceneModel, SceneValueError, require_above_min
+from tidemmps.contract.tables import Point, SceneModel, SceneValueError, require_above_min
 
 MIN_CELLS = 8
 

@@ -23,12 +23,20 @@ from pathlib import Path
 
 import numpy as np
 
+from tidemmps.commands.tables import write_csv
 from tidemmps.diagnostics import martin_moyce
-from tidemmps.diagnostics.validation import (FRONT_MAX_T, HEIGHT_MAX_TAU, best_shift, dam_break_errors,
-                                             error_maxima, shift_scan)
+from tidemmps.diagnostics.validation import (
+    FRONT_MAX_T,
+    HEIGHT_MAX_TAU,
+    best_shift,
+    dam_break_errors,
+    error_maxima,
+    shift_scan,
+)
 from tidemmps.errors import SceneError
+from tidemmps.recorders.hdf5_reader import RunFile
 from tidemmps.scene import load_scene
-from tidemmps.tables import write_csv
+from tidemmps.scene.layouts import dam_break_layout
 
 MAX_SHIFT_T = 0.3  # the largest release delay compared, in T units (issue 2)
 SHIFT_STEP_T = 0.01
@@ -51,63 +59,24 @@ class DamBreakRecord:
 
 def read_dam_break(run_dir: Path) -> DamBreakRecord:
     """The front and column-height records of a run folder; :class:`SceneError` naming what is missing or unfit."""
-    scene_file, h5_file = run_dir / "scene.resolved.toml", run_dir / "run.h5"
-    for f in (scene_file, h5_file):
-        if not f.is_file():
-            raise SceneError(str(f), "", "file not found (expected a run folder written by tidemmps run)")
-    scene = load_scene(scene_file)
-    boxes = [r for r in scene.fluid if r.kind == "box"]
-    if len(scene.fluid) != 1 or not boxes:
-        raise SceneError(str(scene_file), "fluid", f"validate needs exactly one fluid box, the column "
-                         f"(found {len(scene.fluid)} fluid region(s))")
-    box = boxes[0]
-    width, high = box.x_max - box.x_min, box.z_max - box.z_min
-    aspect = high / width
-    if abs(aspect / martin_moyce.HEIGHT_OVER_WIDTH - 1) > ASPECT_TOLERANCE:
-        raise SceneError(str(scene_file), "fluid[0]", f"Martin & Moyce's column is twice as high as wide; this "
-                         f"one is {high:g} m high and {width:g} m wide (ratio {aspect:.3g})")
-    (i_front, front_spec), (i_height, height_spec) = (_probe(scene, scene_file, k) for k in ("front", "column_height"))
-    back_wall = box.x_min if front_spec.direction > 0 else box.x_max
-    if abs(height_spec.x - back_wall) > 2 * scene.mps.particle_spacing:
-        raise SceneError(str(scene_file), f"probe[{i_height}].x", f"the column_height probe must stand at the wall "
-                         f"behind the column, x = {back_wall:g} m (got {height_spec.x:g})")
-    for i, spec in ((i_front, front_spec), (i_height, height_spec)):
-        floor = scene.domain.z_min if spec.z_floor is None else spec.z_floor
-        if abs(floor - box.z_min) > 0.5 * scene.mps.particle_spacing:
-            raise SceneError(str(scene_file), f"probe[{i}].z_floor", f"the probe's floor {floor:g} m is not the "
-                             f"column's base z = {box.z_min:g} m")
-    t_front, front = _series(h5_file, front_spec.name)
-    t_height, height = _series(h5_file, height_spec.name)
+    scene_file = run_dir / "scene.resolved.toml"
+    if not scene_file.is_file():
+        raise SceneError(str(scene_file), "", "file not found (expected a run folder written by tidemmps run)")
+    layout = dam_break_layout(load_scene(scene_file), martin_moyce.HEIGHT_OVER_WIDTH, ASPECT_TOLERANCE)
+    with RunFile(run_dir) as run:
+        t_front, front = run.probe(layout.front_probe)
+        t_height, height = run.probe(layout.height_probe)
+    h5_file = run_dir / "run.h5"
     if not np.array_equal(t_front, t_height):
-        raise SceneError(str(h5_file), "/probes", f"probes {front_spec.name!r} and {height_spec.name!r} were "
+        raise SceneError(str(h5_file), "/probes", f"probes {layout.front_probe!r} and {layout.height_probe!r} were "
                          "not recorded at the same times")
+    front, height = front[:, 0], height[:, 0]
     keep = np.isfinite(front) & np.isfinite(height)
     if keep.sum() < 2:
-        raise SceneError(str(h5_file), "/probes", f"{int(keep.sum())} sample(s) where both {front_spec.name!r} and "
-                         f"{height_spec.name!r} saw water; nothing to compare")
-    return DamBreakRecord(width, scene.physics.gravity, t_front[keep],
-                          np.abs(front[keep] - back_wall), height[keep])
-
-
-def _probe(scene, scene_file: Path, kind: str):
-    """(index, spec) of the scene's one probe of ``kind``."""
-    found = [(i, p) for i, p in enumerate(scene.probe) if p.kind == kind]
-    if len(found) != 1:
-        raise SceneError(str(scene_file), "probe", f"validate needs exactly one [[probe]] of kind {kind!r} "
-                         f"(found {len(found)})")
-    return found[0]
-
-
-def _series(h5_file: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
-    import h5py
-
-    try:
-        with h5py.File(h5_file, "r") as f:
-            group = f["probes"][name]
-            time, value = group["time"][:], group["value"][:, 0]
-    except (KeyError, OSError) as exc:
-        raise SceneError(str(h5_file), f"/probes/{name}", f"cannot read the probe record ({exc})") from None
-    return time, value
+        raise SceneError(str(h5_file), "/probes", f"{int(keep.sum())} sample(s) where both {layout.front_probe!r} "
+                         f"and {layout.height_probe!r} saw water; nothing to compare")
+    return DamBreakRecord(layout.column_width, layout.gravity, t_front[keep],
+                          np.abs(front[keep] - layout.back_wall), height[keep])
 
 
 def validate_run(run_dir: Path, out_dir: Path | None = None, shift_T: float | None = None,
@@ -217,3 +186,29 @@ def _chart(path: Path, rec: DamBreakRecord, shift_s: float, scan: list[dict], fr
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def command(args) -> int:
+    bounds = {k: v for k, v in (("front_bound", args.front_bound), ("height_bound", args.height_bound)) if v is not None}
+    r = validate_run(args.run, args.out, args.shift, **bounds)
+    u, s = r["unshifted"], r["shifted"]
+    print(f"Martin & Moyce (1952), n^2 = 2, L = {r['column_width_m']:.4g} m: largest relative errors, front "
+          f"Z = x/L for T <= {FRONT_MAX_T:g} ({u['front_points']} points unshifted), column height h/2L for "
+          f"tau <= {HEIGHT_MAX_TAU:g} ({u['height_points']} points)")
+    if r["record_ends_early"]:
+        print("  warning: the record ends before the last reference point, so larger shifts compare more points")
+    label = "best shift" if r["shift_chosen_by"] == "best" else "given shift"
+    for name, e, extra in (("unshifted:", u, ""), (f"{label} dT = {r['shift_T']:.2f}:", s,
+                                                   f"  ({1e3 * r['shift_s']:.2f} ms)")):
+        print(f"  {name:<23}front {100 * e['front_max_error']:5.1f} %, height {100 * e['height_max_error']:5.1f} %"
+              + extra)
+    print(f"  shifts dT in 0-{MAX_SHIFT_T:g} within the bounds: front ({100 * r['front_bound']:g} %) "
+          f"{_span(r['shifts_front_within_bound'])}, height ({100 * r['height_bound']:g} %) "
+          f"{_span(r['shifts_height_within_bound'])}, both {_span(r['shifts_meeting_both_bounds'])}")
+    for path in r["files"]:
+        print(f"wrote {path}")
+    return 0
+
+
+def _span(shifts: list[float]) -> str:
+    return "none" if not shifts else f"{shifts[0]:.2f}" if len(shifts) == 1 else f"{shifts[0]:.2f}-{shifts[-1]:.2f}"

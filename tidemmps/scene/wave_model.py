@@ -1,4 +1,5 @@
-"""Scene → wave model: the grid from ``[boussinesq]``, the sponges, the wave makers, the initial state.
+"""Scene → the offshore wave model: the grid from ``[boussinesq]``, the sponges, the wave makers, the initial
+state; and what ``tidemmps check`` prints about it.
 
 Host only (NumPy and SciPy); the Taichi tridiagonal kernel compiles on its first solve if chosen.
 """
@@ -13,14 +14,17 @@ from tidemmps.boussinesq import dispersion
 from tidemmps.boussinesq.damping import sponge_profile
 from tidemmps.boussinesq.grid import WaveGrid, grid_from_profile
 from tidemmps.boussinesq.makers import (
-    SolitarySource, irregular_source, regular_source, solitary_celerity, solitary_initial, solitary_wavenumber,
+    SolitarySource,
+    irregular_source,
+    regular_source,
+    solitary_initial,
+    solitary_start_delay,
 )
-from tidemmps.boussinesq.solver import BoussinesqSettings, BoussinesqSolver, stable_time_step
+from tidemmps.boussinesq.solver import BoussinesqSolver, stable_time_step
 from tidemmps.errors import SceneError
+from tidemmps.scene.settings import wave_settings
 
-# A solitary source starts when sech²(K c (t − t_c)) = 1e-3, i.e. K c t_c = arccosh(√1000).
-SOLITARY_START_FRACTION = 1e-3
-SOLITARY_SOURCE_WIDTH_DEPTHS = 0.3
+SOLITARY_SOURCE_WIDTH_DEPTHS = 0.3  # the default width of a solitary source, in depths at the source
 
 
 def wave_grid(scene) -> WaveGrid:
@@ -44,15 +48,11 @@ def sponge_omega(scene, grid: WaveGrid) -> float:
     return 2.0 * math.pi / period
 
 
-def wave_settings(scene, grid: WaveGrid) -> BoussinesqSettings:
-    b, g = scene.boussinesq, scene.physics.gravity
-    sponge = sponge_profile(grid.x_faces, grid.x_min, grid.x_max, b.sponge_left, b.sponge_right,
-                            b.sponge_strength, sponge_omega(scene, grid))
-    return BoussinesqSettings(
-        gravity=g, beta=b.dispersion, friction=b.friction, courant=b.courant, dt_max=scene.time.dt, sponge=sponge,
-        breaking=b.breaking, breaking_mixing_length=b.breaking_mixing_length, breaking_onset=b.breaking_onset,
-        breaking_final=b.breaking_final, corrector_iterations=b.corrector_iterations,
-        filter_interval=b.filter_interval, tridiagonal=b.tridiagonal, still_water_level=b.still_water_level)
+def sponge(scene, grid: WaveGrid) -> np.ndarray:
+    """ε [1/s] at the faces of ``grid`` from the scene's sponge widths."""
+    b = scene.boussinesq
+    return sponge_profile(grid.x_faces, grid.x_min, grid.x_max, b.sponge_left, b.sponge_right, b.sponge_strength,
+                          sponge_omega(scene, grid))
 
 
 def wave_sources(scene, grid: WaveGrid):
@@ -77,16 +77,10 @@ def wave_sources(scene, grid: WaveGrid):
     return sources
 
 
-def solitary_start_delay(height: float, depth: float, gravity: float) -> float:
-    """Time from a source at SOLITARY_START_FRACTION of H to the crest [s]."""
-    rate = solitary_celerity(height, depth, gravity) * solitary_wavenumber(height, depth)
-    return math.acosh(math.sqrt(1.0 / SOLITARY_START_FRACTION)) / rate
-
-
 def wave_model(scene) -> BoussinesqSolver:
     """The Boussinesq solver of ``scene``, with its wave makers and any solitary initial waves in place."""
     grid = wave_grid(scene)
-    settings = wave_settings(scene, grid)
+    settings = wave_settings(scene, sponge(scene, grid))
     solver = BoussinesqSolver(grid, settings, wave_sources(scene, grid))
     for m in scene.wave_maker:
         if m.kind == "solitary" and m.generation == "initial":

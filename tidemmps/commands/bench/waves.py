@@ -1,10 +1,10 @@
-"""``tidemmps bench`` wave part: the Boussinesq model's speed, its tridiagonal solvers, and its cost beside MPS.
+"""``tidemmps bench --suite waves``: the Boussinesq model's speed, its tridiagonal solvers, and its cost beside MPS.
 
 - cell-steps per second of ``regular_waves_flat`` resampled to 10³, 10⁴ and 10⁵ cells (same physics, finer Δx),
   with each tridiagonal solver;
 - one momentum solve at 10⁴ unknowns: LAPACK ``dgttrs`` on the factors (the default), SciPy ``solve_banded``
   (refactoring every call), the serial Taichi Thomas kernel;
-- the offshore grid of the flume template (physics.md §10.2: 30 m at Δx = 5 cm, h₀ = 0.6 m) against the MPS
+- the offshore grid of the flume template (docs/physics/flume.md: 30 m at Δx = 5 cm, h₀ = 0.6 m) against the MPS
   step measured in the same run.
 
 Timing starts after warm-up steps (the Taichi kernel compiles on its first call).
@@ -13,14 +13,14 @@ Timing starts after warm-up steps (the Taichi kernel compiles on its first call)
 from __future__ import annotations
 
 import time
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from tidemmps.boussinesq.build import wave_model
 from tidemmps.boussinesq.tridiagonal import LapackTridiagonal, TaichiTridiagonal
-from tidemmps.scene import load_scene
+from tidemmps.commands.tables import write_csv
+from tidemmps.scene import builtin_scene_path, load_scene
+from tidemmps.scene.wave_model import wave_model
 
 WARMUP_STEPS = 20
 FLUME_LENGTH, FLUME_CELL, FLUME_DEPTH = 30.0, 0.05, 0.6
@@ -28,7 +28,7 @@ FLUME_LENGTH, FLUME_CELL, FLUME_DEPTH = 30.0, 0.05, 0.6
 
 def _scene(overrides):
     """The shipped ``regular_waves_flat`` scene with ``--set``-style overrides."""
-    return load_scene(Path(str(resources.files("tidemmps.scenes") / "regular_waves_flat.toml")), overrides)
+    return load_scene(builtin_scene_path("regular_waves_flat"), overrides)
 
 
 def _timed_steps(solver, steps: int) -> float:
@@ -92,3 +92,44 @@ def bench_flume_share(mps_ms_per_step: float, mps_dt: float, steps: int) -> dict
     return {"cells": solver.grid.cells, "wave_dt_s": solver.dt, "wave_ms_per_step": ms_per_step,
             "mps_ms_per_step": mps_ms_per_step, "mps_dt_s": mps_dt,
             "share_own_dt": per_mps_step / mps_ms_per_step, "share_one_step_per_mps_step": ms_per_step / mps_ms_per_step}
+
+
+def run_waves_suite(out_dir: Path, steps: int, baseline: dict) -> list[Path]:
+    wave_steps = max(200, 10 * steps)
+    rows = []
+    for cells in (1_000, 10_000, 100_000):
+        for tridiagonal in ("lapack", "taichi"):
+            row = bench_wave_steps(cells, wave_steps if cells < 100_000 else wave_steps // 10, tridiagonal)
+            rows.append(row)
+            print(f"Boussinesq {row['cells']} cells ({tridiagonal}): {row['us_per_step']:.0f} us per step, "
+                  f"{row['cell_steps_per_s']:.3g} cell-steps/s", flush=True)
+    solves = bench_tridiagonal()
+    for s in solves:
+        print(f"tridiagonal {s['unknowns']} unknowns, {s['solver']}: {s['us_per_solve']:.0f} us "
+              f"({s['time_ratio_vs_lapack']:.2f}x lapack, difference {s['max_difference_vs_lapack']:.1e})")
+    share = bench_flume_share(baseline["ms_per_step"], baseline["dt_s"], wave_steps)
+    share["mps_baseline_resolution"] = baseline["resolution"]
+    print(f"flume offshore grid ({share['cells']} cells, dt {share['wave_dt_s']:.3g} s): "
+          f"{share['wave_ms_per_step']:.3f} ms per wave step = {100 * share['share_own_dt']:.3f} % of the MPS step "
+          f"at L/{baseline['resolution']} ({baseline['ms_per_step']:.1f} ms, dt {baseline['dt_s']:.2g} s) with its "
+          f"own dt, {100 * share['share_one_step_per_mps_step']:.2f} % with one wave step per MPS step", flush=True)
+    return [write_csv(out_dir / "bench_waves.csv", rows), write_csv(out_dir / "bench_tridiagonal.csv", solves),
+            write_csv(out_dir / "bench_waves_flume.csv", [share]), waves_chart(out_dir / "bench_waves.png", rows)]
+
+
+def waves_chart(path: Path, rows: list[dict]) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for solver in ("lapack", "taichi"):
+        mine = [r for r in rows if r["tridiagonal"] == solver]
+        ax.loglog([r["cells"] for r in mine], [r["cell_steps_per_s"] for r in mine], "o-", label=solver)
+    ax.set(xlabel="cells", ylabel="cell-steps per second", title="Boussinesq model throughput")
+    ax.legend(title="tridiagonal solver")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

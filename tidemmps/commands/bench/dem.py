@@ -1,14 +1,18 @@
-"""``tidemmps bench`` DEM part: cost of one outer step of the blocks (``dem.substeps`` contact sub-steps).
+"""``tidemmps bench --suite dem``: cost of one outer step of the blocks (``dem.substeps`` contact sub-steps).
 
 The bench scene is a bed of 8 × 4-particle blocks (32 particles each, d0 = 1 cm, the paper's contact constants,
 friction 0.6) in two layers on a floor, settling under gravity, so that every block is in contact with the floor
-or the layer below and with its neighbours. Timing starts after a warm-up that compiles the kernels.
+or the layer below and with its neighbours. Timing starts after a warm-up that compiles the kernels. Also the
+water–block coupling (overlap drag + band force) for 10 and 100 fixed blocks in a still tank, as a fraction of the
+whole coupled step.
 """
 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
+from tidemmps.commands.tables import write_csv
 from tidemmps.scene import scene_from_dict
 from tidemmps.scene.build import build_simulation
 
@@ -39,14 +43,15 @@ def bench_blocks(block_count: int, steps: int) -> dict:
     start = time.perf_counter()
     contacts = 0
     for _ in range(steps):
-        contacts = sim.step().contact_count
+        contacts = sim.step()["contact_count"]
     wall = time.perf_counter() - start
-    fields = sim.blocks.fields
+    blocks = sim.stage("blocks")
+    fields, substeps = blocks.fields, blocks.settings.substeps
     return {"blocks": fields.block_count, "block_particles": fields.particle_count,
-            "substeps": sim.blocks.settings.substeps, "contacts": contacts, "steps": steps, "wall_time_s": wall,
+            "substeps": substeps, "contacts": contacts, "steps": steps, "wall_time_s": wall,
             "ms_per_outer_step": 1e3 * wall / steps,
-            "us_per_particle_substep": 1e6 * wall / (steps * sim.blocks.settings.substeps * fields.particle_count),
-            "candidate_list_builds": sim.blocks.neighbor_builds}
+            "us_per_particle_substep": 1e6 * wall / (steps * substeps * fields.particle_count),
+            "candidate_list_builds": blocks.neighbor_builds}
 
 
 def blocks_in_water_scene(block_count: int):
@@ -72,17 +77,62 @@ def bench_coupling(block_count: int, steps: int) -> dict:
     sim = build_simulation(blocks_in_water_scene(block_count))
     for _ in range(WARMUP_STEPS):
         sim.step()
-    coupling, fluid = sim.coupling, sim.fluid
+    coupling, fluid = sim.stage("fluid_blocks"), sim.stage("fluid")
     start = time.perf_counter()
     for _ in range(steps):
         sim.step()
     wall = time.perf_counter() - start
-    dt = sim.clock.dt(sim.max_speed)
+    dt = sim.clock.dt(sim.stages)
     start = time.perf_counter()
     for _ in range(steps):  # the coupling's two kernels again on the last state (still water: nothing moves)
         coupling.apply(fluid.state, fluid.neighbors, dt)
-        coupling.transfer()
+        coupling.advance(dt, sim.time)
     coupling_wall = time.perf_counter() - start
     return {"blocks": block_count, "fluid_particles": fluid.counts()["fluid"], "particles": fluid.state.count,
             "steps": steps, "ms_per_step": 1e3 * wall / steps, "coupling_ms_per_step": 1e3 * coupling_wall / steps,
             "coupling_fraction_of_step": coupling_wall / wall}
+
+
+def run_coupling_suite(out_dir: Path, block_counts, steps: int) -> list[Path]:
+    rows = []
+    for count in block_counts:
+        row = bench_coupling(count, steps)
+        rows.append(row)
+        print(f"coupling, {count} blocks in water ({row['particles']} MPS particles): {row['ms_per_step']:.1f} ms "
+              f"per step, of which the coupling (drag + band force) {row['coupling_ms_per_step']:.2f} ms = "
+              f"{100 * row['coupling_fraction_of_step']:.1f} %", flush=True)
+    return [write_csv(out_dir / "bench_coupling.csv", rows)] if rows else []
+
+
+def run_dem_suite(out_dir: Path, block_counts, steps: int, baseline: dict) -> list[Path]:
+    rows = []
+    for count in block_counts:
+        row = bench_blocks(count, steps)
+        row["mps_baseline_resolution"] = baseline["resolution"]
+        row["mps_baseline_ms_per_step"] = baseline["ms_per_step"]
+        row["ratio_to_mps_step"] = row["ms_per_outer_step"] / baseline["ms_per_step"]
+        rows.append(row)
+        print(f"DEM {row['blocks']} blocks ({row['block_particles']} particles, {row['contacts']} contacts): "
+              f"{row['ms_per_outer_step']:.2f} ms per outer step of {row['substeps']} sub-steps = "
+              f"{row['ratio_to_mps_step']:.3f} x the MPS step at L/{baseline['resolution']} "
+              f"({baseline['ms_per_step']:.1f} ms)", flush=True)
+    return [write_csv(out_dir / "bench_dem.csv", rows), dem_chart(out_dir / "bench_dem.png", rows, baseline)]
+
+
+def dem_chart(path: Path, rows: list[dict], baseline: dict) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    ax.loglog([r["blocks"] for r in rows], [r["ms_per_outer_step"] for r in rows], "o-", label="DEM outer step")
+    ax.axhline(baseline["ms_per_step"], color="grey", ls="--",
+               label=f"MPS step, dam break L/{baseline['resolution']}")
+    ax.set(xlabel="blocks (32 particles each)", ylabel="ms per outer step",
+           title=f"DEM cost, {rows[0]['substeps']} sub-steps per outer step")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,70 @@
+"""``tidemmps check SCENE``: validate a scene and print what it would build, compiling nothing."""
+
+from __future__ import annotations
+
+from tidemmps.mps.stability import GRAVITY_WAVE_LIMIT
+from tidemmps.scene import load_scene, scene_path
+from tidemmps.scene.describe import describe
+
+
+def command(args) -> int:
+    scene = load_scene(scene_path(args.scene), args.overrides)
+    info = describe(scene)
+    print(f"scene {info['scene']}: valid")
+    if info["fluid"]:
+        print_fluid(info)
+    if info["blocks"]:
+        print_blocks(info["blocks"])
+    if info["waves"]:
+        print_waves(info["waves"])
+    for mound in info["mounds"]:
+        print(f"  mound {mound['name'] or '(unnamed)'}: porosity {mound['porosity']:g}, drag constant K = "
+              f"{mound['drag_constant_per_m']:.4g} 1/m")
+    c = info["coupling"]
+    if c:
+        print(f"  coupling: {c['mode']} mode, alpha_b = {c['alpha_b']:g}, band {c['band_width_m']:.4g} m, overlap "
+              f"drag K_b = {c['drag_constant_per_m']:.4g} 1/m, drag reaction {'on' if c['drag_reaction'] else 'off'}")
+    return 0
+
+
+def print_fluid(info: dict) -> None:
+    c = info["particles"]
+    print(f"  particles: {c['fluid']} fluid, {c['wall']} wall, {c['dummy']} dummy ({c['total']} total)")
+    print(f"  spacing l0 = {info['particle_spacing_m']:.5g} m; n0 = {info['n0_density']:.4f} (density radius), "
+          f"{info['n0_laplacian']:.4f} (Laplacian radius); lambda = {info['lambda_over_l0_sq']:.4f} l0^2")
+    print(f"  dt_max = {info['dt_max_s']:.3g} s; at the free-fall speed {info['reference_speed_m_s']:.3g} m/s: "
+          f"dt = {info['dt_at_reference_speed_s']:.3g} s, Courant {info['courant_at_dt']:.3g} "
+          f"(at dt_max {info['courant_at_dt_max']:.3g}), viscous number {info['viscous_number_at_dt']:.3g}")
+    wave = info["gravity_wave_number_at_dt_max"]
+    warning = (f"  WARNING: above {GRAVITY_WAVE_LIMIT}; runs went unstable from 0.56 on, lower time.dt "
+               "(docs/validation/mps.md)")
+    print(f"  gravity-wave number dt_max sqrt(g H)/l0 = {wave:.3g}" + (warning if wave > GRAVITY_WAVE_LIMIT else ""))
+    solver = info["pressure_solver"]
+    if solver == "cg":
+        solver += f" ({info['preconditioner']} preconditioner)"
+    print(f"  pressure solver {solver}, tolerance {info['solver_tolerance']:g}; {info['source']} source; "
+          f"gradient {info['gradient']}" + (" with the correction matrix" if info["gradient_correction"] else ""))
+
+
+def print_blocks(b: dict) -> None:
+    print(f"  blocks: {b['count']} ({b['particles']} particles, d0 = {b['spacing_m']:.4g} m), "
+          f"{b['supports']} support discs, {b['wall_segments']} wall segments; "
+          f"mass {b['mass_min_kg_per_m']:.4g}-{b['mass_max_kg_per_m']:.4g} kg/m")
+    print(f"  contacts (particle mass {b['particle_mass_kg_per_m']:.4g} kg/m): k_n = {b['kn']:.4g} N/m^2, "
+          f"eta_n = {b['eta_n']:.4g} N s/m^2, k_s = {b['ks']:.4g} N/m^2, eta_s = {b['eta_s']:.4g} N s/m^2")
+    print(f"  dt_DEM = {b['dt_dem_s']:.3g} s ({b['substeps']} sub-steps); critical step "
+          f"{b['critical_dt_s']:.3g} s ({b['critical_contact']} contacts)")
+
+
+def print_waves(w: dict) -> None:
+    print(f"  waves (Boussinesq): {w['cells']} cells, dx = {w['cell_size_m']:.4g} m, dt = {w['dt_s']:.4g} s, "
+          f"Courant {w['courant']:.3g}, depth {w['depth_min_m']:.4g}-{w['depth_max_m']:.4g} m, "
+          f"breaking {'on' if w['breaking'] else 'off'}")
+    for m in w["makers"]:
+        if "kh" in m:
+            print(f"  wave maker {m['kind']} at x = {m['x_m']:g} m: T = {m['period_s']:.4g} s, kh = {m['kh']:.3f}, "
+                  f"L = {m['wavelength_m']:.4g} m = {m['cells_per_wavelength']:.1f} cells, "
+                  f"{m['steps_per_period']:.0f} steps per period; sponges {m['sponge_left_wavelengths']:.2g} L "
+                  f"(left), {m['sponge_right_wavelengths']:.2g} L (right)")
+        else:
+            print(f"  wave maker {m['kind']} at x = {m['x_m']:g} m: H/h = {m['height_over_depth']:.3g}")

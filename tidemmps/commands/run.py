@@ -1,0 +1,117 @@
+"""``tidemmps run [SCENE]``: a recorded run — output folder, resolved scene, recorders, the loop, ``run.json``.
+
+Whatever happens, every file the run opened is closed and readable, and ``run.json`` states how it ended.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import platform
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from tidemmps import runtime
+from tidemmps.errors import SimulationError
+from tidemmps.recorders import open_recorders
+from tidemmps.scene import load_scene, scene_path, write_resolved
+from tidemmps.scene.build import build_simulation
+from tidemmps.scene.geometry import particle_set
+from tidemmps.scene.run_info import run_info
+from tidemmps.simulation import IterationInterval, ProgressReport, add_output
+from tidemmps.version import __version__
+
+RECORDINGS = Path("recordings")
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=Path(__file__).parent,
+                             capture_output=True, text=True, timeout=5)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def versions() -> dict[str, str]:
+    import h5py
+    import scipy
+    import taichi
+
+    try:
+        import rerun
+        rerun_version = rerun.__version__
+    except ImportError:  # pragma: no cover
+        rerun_version = "missing"
+    return {"tidemmps": __version__, "git_commit": git_commit(), "python": platform.python_version(),
+            "taichi": ".".join(map(str, taichi.__version__)), "numpy": np.__version__, "scipy": scipy.__version__,
+            "h5py": h5py.__version__, "rerun_sdk": rerun_version}
+
+
+def default_out_dir(scene_name: str) -> Path:
+    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    path = RECORDINGS / f"{scene_name}-{stamp}"
+    k = 1
+    while path.exists():
+        path = RECORDINGS / f"{scene_name}-{stamp}-{k}"
+        k += 1
+    return path
+
+
+def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progress: bool = True,
+              arch: str = "cpu", precision: str = "f64", threads: int = 0) -> dict:
+    """Run ``scene`` into ``out_dir`` and return the summary written to ``run.json``.
+
+    A ``SimulationError`` ends the run with status "failed: …" (files closed, summary written) and is re-raised;
+    a stop rule ends it with status "stopped: …".
+    """
+    out_dir = Path(out_dir) if out_dir is not None else default_out_dir(scene.name or "scene")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_resolved(scene, out_dir / "scene.resolved.toml")
+    config = runtime.init(arch, precision, threads)
+    particles = particle_set(scene)
+    simulation = build_simulation(scene, particles)
+    recorders = open_recorders(out_dir, run_info(scene, particles, simulation, git_commit()),
+                               rerun=scene.output.rerun, hdf5=scene.output.hdf5, live=live)
+    add_output(simulation, recorders, scene.output.interval)
+    if progress:
+        simulation.add_callback(ProgressReport(scene.time.stop, scene.name or "scene"), IterationInterval(1))
+    status, error = "completed", None
+    try:
+        simulation.run()
+        if simulation.stop_reason is not None:
+            status = f"stopped: {simulation.stop_reason}"
+    except SimulationError as exc:
+        status, error = f"failed: {exc}", exc
+    except KeyboardInterrupt as exc:
+        status, error = "interrupted", exc
+    finally:
+        try:
+            simulation.finish(status)
+        finally:
+            recorders.close(status)
+        fluid, blocks = (simulation.stage(n) if simulation.has_stage(n) else None for n in ("fluid", "blocks"))
+        summary = {
+            "status": status, "scene": scene.name, "out_dir": str(out_dir), "sim_time_s": simulation.time,
+            "steps": simulation.iteration, "wall_time_s": round(simulation.wall_time, 3),
+            **simulation.summary.summary(), "particle_counts": simulation.counts(),
+            "particle_steps_per_s": simulation.iteration * particles.count / max(simulation.wall_time, 1e-9),
+            "neighbor_builds": fluid.neighbor_builds if fluid else 0,
+            "block_neighbor_builds": blocks.neighbor_builds if blocks else 0,
+            "arch": config.arch, "precision": config.precision, "versions": versions(),
+        }
+        (out_dir / "run.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if error is not None:
+        raise error
+    return summary
+
+
+def command(args) -> int:
+    scene = load_scene(scene_path(args.scene), args.overrides)
+    summary = run_scene(scene, args.out, live=args.live, progress=not args.quiet, arch=args.arch,
+                        precision=args.precision, threads=args.threads)
+    print(f"{summary['status']}: {summary['steps']} steps, {summary['sim_time_s']:.4g} s simulated in "
+          f"{summary['wall_time_s']:.1f} s; recording in {summary['out_dir']}")
+    return 0

@@ -1,0 +1,10 @@
+"""Particle kind codes: the one definition, as stored in the particle fields, in ``RunInfo.particle_kind`` and in
+``/particles/kind`` of ``run.h5``.
+
+FLUID particles are water (including the water inside a permeable mound); WALL particles take part in the
+pressure equation and do not move; DUMMY particles are the outer wall layers, counted only in the number density.
+"""
+
+FLUID, WALL, DUMMY = 0, 1, 2
+KIND_NAMES = {FLUID: "fluid", WALL: "wall", DUMMY: "dummy"}
+PARTICLE_KIND_LEGEND = ",".join(f"{code}={name}" for code, name in KIND_NAMES.items())  # "0=fluid,1=wall,2=dummy"

@@ -1,0 +1,86 @@
+"""What every probe is: a scene table (``[[probe]] kind = "..."``), a measurement taken from each output frame,
+and optionally an observer of every step that logs events.
+
+A probe kind is one module of this package: a :class:`ProbeTable` subclass (its keys, defaults, units and
+checks, which the scene schema picks up) and a :class:`Probe` subclass that builds itself from that table and a
+:class:`ProbeContext` and measures a :class:`~tidemmps.contract.frames.Snapshot`. ``__init__.py`` registers it.
+Particle extents count: a level or a front is the particle centre plus half a spacing, so the initial fluid block
+measures exactly its box.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from pydantic import Field
+
+from tidemmps.contract.frames import Event, Snapshot
+from tidemmps.contract.run_info import ProbeSpec
+from tidemmps.contract.tables import SceneModel
+
+PROBE_NAME_PATTERN = r"^[A-Za-z0-9_-]+$"
+
+
+class ProbeTable(SceneModel):
+    """Keys every probe has: its kind and a name that becomes an HDF5 group and a rerun entity path.
+
+    ``needs_blocks``: the probe reads blocks (the scene must have some; its ``block``/``blocks`` keys name them).
+    """
+
+    needs_blocks: ClassVar[bool] = False
+    kind: str
+    name: str = Field(pattern=PROBE_NAME_PATTERN, description="Unique probe name: letters, digits, '_' and '-' only.")
+
+
+@dataclass(frozen=True)
+class ProbeContext:
+    """What a probe may need from the rest of the scene when it is built (SI units).
+
+    ``particle_spacing`` l0 [m]; ``floor`` the domain's z_min [m]; the blocks in solver order (names, initial
+    centroids [B, 2] m and angles [B] rad, their lattice spacing d0 [m]); ``wave_x`` the Boussinesq cell centres
+    [m] and ``still_water_level`` [m] when the scene has a wave model.
+    """
+
+    particle_spacing: float
+    floor: float
+    block_names: tuple[str, ...] = ()
+    block_centers: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    block_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    block_spacing: float = 0.0
+    wave_x: np.ndarray | None = None
+    still_water_level: float = 0.0
+
+
+class Probe:
+    """A measurement of every output frame (``measure``); event probes also ``observe_step``."""
+
+    Table: ClassVar[type[ProbeTable]]
+    kind: ClassVar[str] = ""
+    units: ClassVar[str] = ""
+    components: ClassVar[tuple[str, ...]] = ("value",)
+    component_units: ClassVar[tuple[str, ...]] = ()
+    events: ClassVar[bool] = False
+
+    def __init__(self, name: str):
+        self.name = name
+
+    @classmethod
+    def from_table(cls, table: ProbeTable, context: ProbeContext) -> Probe:
+        """The probe of one ``[[probe]]`` entry, with the documented automatic sizes filled in."""
+        raise NotImplementedError
+
+    def measure(self, snap: Snapshot) -> np.ndarray:
+        """The probe's value at this frame, shape (len(components),), in its units."""
+        raise NotImplementedError
+
+    def observe_step(self, time: float, view: dict[str, object]) -> None:
+        """Called after every step with the stages' step views (``Stage.step_view``); only event probes use it."""
+
+    def take_events(self) -> list[Event]:
+        """Events seen since the last call."""
+        return []
+
+    def spec(self) -> ProbeSpec:
+        return ProbeSpec(self.name, self.kind, self.units, self.components, self.component_units, self.events)

@@ -1,0 +1,360 @@
+"""Krylov solvers of a symmetric positive definite sparse system in Taichi kernels; nothing here knows physics.
+
+:class:`SparseSystem` holds A x = b in compressed sparse rows (the diagonal apart; within each row the entries
+with column j > i first, so that a sweep can tell the upper from the lower part). Each solver has its own
+workspace of named vectors, allocated once for the system's size:
+
+- :func:`cg_pipelined` — Jacobi-preconditioned CG in the recurrences of Chronopoulos & Gear (1989), the whole solve
+  in one serial launch, one fused pass over the matrix per iteration (the CPU path);
+- :func:`cg_ssor` — CG preconditioned by symmetric successive over-relaxation, one serial launch;
+- :func:`cg_start` / :func:`cg_iterate` — Jacobi-preconditioned CG as one launch of parallel loops per iteration
+  (the GPU path);
+- :func:`jacobi_sweep` — one damped Jacobi sweep; :func:`residual_norms`.
+
+Each solve kernel stops when ‖r‖² ≤ tolerance² ‖b‖² and returns (iterations, ‖r‖², ‖b‖²) or the norms it ends
+with; the host side (``pressure_solvers.py``) turns a miss into an error.
+"""
+
+import taichi as ti
+
+from tidemmps import runtime
+
+
+@ti.data_oriented
+class SparseSystem:
+    """A x = b on ``count`` rows, at most ``row_capacity`` off-diagonal entries per row.
+
+    ``diag`` [count], ``rhs`` [count]; row i's off-diagonal entries are ``col``/``val[row_start[i]:row_start[i+1]]``,
+    those with j > i first, up to ``upper_end[i]``; ``row_count`` [count] entries per row (assembly scratch);
+    ``bandwidth`` = max (j − i) over the entries.
+    """
+
+    def __init__(self, count: int, row_capacity: int):
+        self.count, self.row_capacity = count, row_capacity
+        self.diag = ti.field(float, count)
+        self.rhs = ti.field(float, count)
+        self.row_count = ti.field(ti.i32, count)
+        self.row_start = ti.field(ti.i32, count + 1)
+        self.upper_end = ti.field(ti.i32, count)
+        self.bandwidth = ti.field(ti.i32, ())
+        self.col = ti.field(ti.i32, count * row_capacity)
+        self.val = ti.field(float, count * row_capacity)
+
+    def to_scipy(self):
+        """(A as a scipy CSR matrix, b) on the host."""
+        from scipy import sparse
+
+        n = self.count
+        start = self.row_start.to_numpy()
+        nnz = int(start[n])
+        off = sparse.csr_matrix((self.val.to_numpy()[:nnz], self.col.to_numpy()[:nnz], start), shape=(n, n))
+        return (off + sparse.diags(self.diag.to_numpy())).tocsr(), self.rhs.to_numpy().copy()
+
+
+def _vectors(owner, count: int, names: str) -> None:
+    for name in names.split():
+        setattr(owner, name, ti.field(float, count))
+
+
+@ti.data_oriented
+class PipelinedWork:
+    """r = b − A x, u = r/diag, p the search direction, s = A p, w = A u, scatter: the symmetric product's buffer."""
+
+    def __init__(self, count: int):
+        _vectors(self, count, "r u p s w scatter")
+
+
+@ti.data_oriented
+class SSORWork:
+    """r the residual, z = M⁻¹ r, p the search direction, q = A p, y the forward sweep, scatter the product's buffer."""
+
+    def __init__(self, count: int):
+        _vectors(self, count, "r z p q y scatter")
+
+
+@ti.data_oriented
+class ParallelWork:
+    """r the residual, z = r/diag, p the search direction, ap = A p."""
+
+    def __init__(self, count: int):
+        _vectors(self, count, "r z p ap")
+
+
+@ti.data_oriented
+class JacobiWork:
+    """next: the iterate being written by a sweep."""
+
+    def __init__(self, count: int):
+        _vectors(self, count, "next")
+
+
+@ti.func
+def row_product(A: ti.template(), vec: ti.template(), i):
+    """(A v)_i from the whole row."""
+    s = A.diag[i] * vec[i]
+    for k in range(A.row_start[i], A.row_start[i + 1]):
+        s += A.val[k] * vec[A.col[k]]
+    return s
+
+
+@ti.kernel
+def residual_norms(A: ti.template(), x: ti.template()) -> ti.types.vector(2, float):
+    """(‖b − A x‖², ‖b‖²)."""
+    rr = 0.0
+    bb = 0.0
+    for i in range(A.count):
+        r = A.rhs[i] - row_product(A, x, i)
+        rr += r * r
+        bb += A.rhs[i] * A.rhs[i]
+    return ti.Vector([rr, bb])
+
+
+@ti.kernel
+def jacobi_sweep(A: ti.template(), w: ti.template(), x: ti.template(), omega: float):
+    """x ← (1−ω) x + ω D⁻¹ (b − (A − D) x), through ``w.next``."""
+    for i in range(A.count):
+        off = 0.0
+        for k in range(A.row_start[i], A.row_start[i + 1]):
+            off += A.val[k] * x[A.col[k]]
+        w.next[i] = (1.0 - omega) * x[i] + omega * (A.rhs[i] - off) / A.diag[i]
+    for i in range(A.count):
+        x[i] = w.next[i]
+
+
+@ti.kernel
+def cg_start(A: ti.template(), w: ti.template(), x: ti.template()) -> ti.types.vector(3, float):
+    """r = b − A x, z = r/diag, p = z. Returns (r·z, b·b, r·r)."""
+    rz = 0.0
+    bb = 0.0
+    rr = 0.0
+    for i in range(A.count):
+        r = A.rhs[i] - row_product(A, x, i)
+        w.r[i] = r
+        z = r / A.diag[i]
+        w.z[i] = z
+        w.p[i] = z
+        rz += r * z
+        bb += A.rhs[i] * A.rhs[i]
+        rr += r * r
+    return ti.Vector([rz, bb, rr])
+
+
+@ti.kernel
+def cg_iterate(A: ti.template(), w: ti.template(), x: ti.template(), rz: float) -> ti.types.vector(2, float):
+    """One Jacobi-preconditioned CG iteration in one launch: A p; x += α p; r −= α A p; z = r/diag; p = z + β p.
+
+    Takes r·z of the previous iteration, returns (new r·z, r·r).
+    """
+    pap = 0.0
+    for i in range(A.count):
+        ap = row_product(A, w.p, i)
+        w.ap[i] = ap
+        pap += w.p[i] * ap
+    alpha = 0.0
+    if pap > 0.0:
+        alpha = rz / pap
+    rz_new = 0.0
+    rr = 0.0
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for i in range(A.count):
+        x[i] += alpha * w.p[i]
+        r = w.r[i] - alpha * w.ap[i]
+        w.r[i] = r
+        z = r / A.diag[i]
+        w.z[i] = z
+        rz_new += r * z
+        rr += r * r
+    beta = 0.0
+    if rz > 0.0:
+        beta = rz_new / rz
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for i in range(A.count):
+        w.p[i] = w.z[i] + beta * w.p[i]
+    return ti.Vector([rz_new, rr])
+
+
+@ti.func
+def _initial_residual(A: ti.template(), x: ti.template(), r: ti.template(), i):
+    """r_i = b_i − (A x)_i, stored; returns it."""
+    value = A.rhs[i] - row_product(A, x, i)
+    r[i] = value
+    return value
+
+
+@ti.kernel
+def cg_pipelined(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: float,
+                 max_iterations: ti.i32) -> ti.types.vector(3, float):
+    """The whole Jacobi-preconditioned CG in one launch, on one thread, one pass over the matrix per iteration
+    (the CPU path).
+
+    On CPU the matrix-vector product is memory-bound (at 17k rows a serial product takes 0.32 ms, a 2-thread one
+    0.41 ms with the thread dispatch) and a launch per iteration costs ~30 µs, so one serial launch does it all.
+    The recurrences are those of Chronopoulos & Gear (1989): with u = r/diag and w = A u, γ = r·u and δ = w·u come
+    out of the same pass, β = γ/γ_old, η = δ − β² η_old (= p·A p), α = γ/η, then p = u + β p, s = w + β s
+    (= A p), x += α p, r −= α s. One fused pass per iteration does the update of row t and, B rows behind it
+    (B = the matrix bandwidth, so every neighbour is already updated), the next product of row t − B. That
+    product reads the upper entries only (A is symmetric: row k gathers a_kj u_j for j > k and scatters a_kj u_k
+    into the buffer of row j, read when the pass reaches j). Returns (iterations, ‖r‖², ‖b‖²).
+    """
+    n = A.count
+    bandwidth = A.bandwidth[None]
+    bb = 0.0
+    rr = 0.0
+    ti.loop_config(serialize=True)
+    for i in range(n):
+        r = _initial_residual(A, x, w.r, i)
+        w.u[i] = r / A.diag[i]
+        w.p[i] = 0.0
+        w.s[i] = 0.0
+        w.scatter[i] = 0.0
+        bb += A.rhs[i] * A.rhs[i]
+        rr += r * r
+    gamma = 0.0
+    delta = 0.0
+    ti.loop_config(serialize=True)
+    for i in range(n):  # w = A u for the first iteration, full rows
+        u = w.u[i]
+        au = row_product(A, w.u, i)
+        w.w[i] = au
+        gamma += w.r[i] * u
+        delta += au * u
+    iterations = 0
+    gamma_old = 1.0
+    eta_old = 1.0
+    while bb > 0.0 and rr > tolerance_sq * bb and iterations < max_iterations and rr == rr:
+        beta = 0.0
+        if iterations > 0:
+            beta = gamma / gamma_old
+        eta = delta - beta * beta * eta_old
+        alpha = 0.0
+        if eta > 0.0:
+            alpha = gamma / eta
+        rr = 0.0
+        gamma_next = 0.0
+        delta_next = 0.0
+        for t in range(n + bandwidth):
+            if t < n:  # update row t
+                p = w.u[t] + beta * w.p[t]
+                s = w.w[t] + beta * w.s[t]
+                w.p[t] = p
+                w.s[t] = s
+                x[t] += alpha * p
+                r = w.r[t] - alpha * s
+                w.r[t] = r
+                w.u[t] = r / A.diag[t]
+                rr += r * r
+            k = t - bandwidth
+            if k >= 0:  # next product of row k: rows up to k + bandwidth are updated
+                u = w.u[k]
+                au = w.scatter[k] + A.diag[k] * u
+                w.scatter[k] = 0.0
+                for e in range(A.row_start[k], A.upper_end[k]):
+                    j = A.col[e]
+                    a = A.val[e]
+                    au += a * w.u[j]
+                    w.scatter[j] += a * u
+                w.w[k] = au
+                gamma_next += w.r[k] * u
+                delta_next += au * u
+        iterations += 1
+        gamma_old = gamma
+        eta_old = eta
+        gamma = gamma_next
+        delta = delta_next
+    return ti.Vector([iterations, rr, bb])
+
+
+@ti.func
+def ssor_forward_row(A: ti.template(), w: ti.template(), i, r, omega):
+    """Row i of the forward sweep (D/ω + L) y = r: y_i from r_i and the y_j (j < i) already in ``w.y``."""
+    y = r
+    for e in range(A.upper_end[i], A.row_start[i + 1]):
+        y -= A.val[e] * w.y[A.col[e]]
+    w.y[i] = y * omega / A.diag[i]
+
+
+@ti.func
+def ssor_backward_row(A: ti.template(), w: ti.template(), i, omega):
+    """Row i of the backward sweep (D/ω + U) z = (D/ω) y: z_i from y_i and the z_j (j > i) in ``w.z``; returns z_i."""
+    z = w.y[i] * A.diag[i] / omega
+    for e in range(A.row_start[i], A.upper_end[i]):
+        z -= A.val[e] * w.z[A.col[e]]
+    z *= omega / A.diag[i]
+    w.z[i] = z
+    return z
+
+
+@ti.func
+def ssor_backward_sweep(A: ti.template(), w: ti.template(), omega):
+    """z = M⁻¹ r from the forward sweep's y, rows in descending order; returns r·z."""
+    rz = 0.0
+    ti.loop_config(serialize=True)
+    for t in range(A.count):
+        i = A.count - 1 - t
+        rz += w.r[i] * ssor_backward_row(A, w, i, omega)
+    return rz
+
+
+@ti.kernel
+def cg_ssor(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: float, max_iterations: ti.i32,
+            omega: float) -> ti.types.vector(3, float):
+    """CG preconditioned by symmetric successive over-relaxation (SSOR, relaxation ω), in one serial launch.
+
+    M = (D/ω + L)(D/ω)⁻¹(D/ω + U), L and U the strict lower and upper parts of A (the usual factor ω/(2 − ω)
+    scales M and changes no CG iterate, so it is left out; the matrix is symmetric, U = Lᵀ). Three passes per
+    iteration: (1) q = A z + β q (= A p, the recurrence of the product; A z from the upper entries, gathering
+    for j > i and scattering into row j's buffer, as in ``cg_pipelined``) and p = z + β p, with p·q;
+    (2) x += α p, r −= α q with r·r, fused with the forward sweep (D/ω + L) y = r, which at row i needs r_i and
+    the y_j (j < i) computed before it; (3) the backward sweep (D/ω + U) z = (D/ω) y, rows in descending order,
+    with r·z. Each iteration reads the matrix one and a half times (the pipelined pass: half), but at L/80
+    SSOR needs ~3.4 times fewer iterations (ω = 1.6). Returns (iterations, ‖r‖², ‖b‖²).
+    """
+    n = A.count
+    bb = 0.0
+    rr = 0.0
+    ti.loop_config(serialize=True)
+    for i in range(n):  # r = b − A x and the forward sweep
+        r = _initial_residual(A, x, w.r, i)
+        ssor_forward_row(A, w, i, r, omega)
+        w.p[i] = 0.0
+        w.q[i] = 0.0
+        w.scatter[i] = 0.0
+        bb += A.rhs[i] * A.rhs[i]
+        rr += r * r
+    rz = ssor_backward_sweep(A, w, omega)
+    iterations = 0
+    beta = 0.0
+    while bb > 0.0 and rr > tolerance_sq * bb and iterations < max_iterations and rr == rr:
+        pq = 0.0
+        for i in range(n):
+            z = w.z[i]
+            q = w.scatter[i] + A.diag[i] * z  # the lower part arrived from the rows before (symmetric scatter)
+            w.scatter[i] = 0.0
+            for e in range(A.row_start[i], A.upper_end[i]):
+                j = A.col[e]
+                a = A.val[e]
+                q += a * w.z[j]
+                w.scatter[j] += a * z
+            p = z + beta * w.p[i]
+            q += beta * w.q[i]
+            w.p[i] = p
+            w.q[i] = q
+            pq += p * q
+        alpha = 0.0
+        if pq > 0.0:
+            alpha = rz / pq
+        rr = 0.0
+        for i in range(n):
+            x[i] += alpha * w.p[i]
+            r = w.r[i] - alpha * w.q[i]
+            w.r[i] = r
+            rr += r * r
+            ssor_forward_row(A, w, i, r, omega)
+        iterations += 1
+        if rr > tolerance_sq * bb:
+            rz_new = ssor_backward_sweep(A, w, omega)
+            beta = 0.0
+            if rz > 0.0:
+                beta = rz_new / rz
+            rz = rz_new
+    return ti.Vector([iterations, rr, bb])

@@ -1,0 +1,49 @@
+"""The settings of the MPS stage, on the host (no Taichi): filled from the scene by ``tidemmps.scene.settings``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class MPSSettings:
+    """Everything the MPS solver needs, in SI units (radii in spacings); filled from the scene's ``[mps]``,
+    ``[physics]`` and ``[time]`` tables (their descriptions are the documentation)."""
+
+    particle_spacing: float
+    radius_density: float
+    radius_laplacian: float
+    surface_threshold: float
+    density: float
+    viscosity: float
+    gravity: float
+    compressibility: float
+    source_relaxation: float
+    source: str              # PPE source: "density" (KO96), "mixed" (Tanaka & Masunaga 2010), "hs_ecs" (Khayyer & Gotoh)
+    density_weight: float    # γ of the mixed source
+    gradient: str            # "ko96" or "cmps"
+    gradient_correction: bool
+    collision_distance: float
+    collision_restitution: float
+    clip_negative_pressure: bool
+    pressure_solver: str
+    solver_tolerance: float
+    solver_max_iterations: int
+    jacobi_relaxation: float
+    preconditioner: str      # of the CG: "jacobi", "ssor" or "auto" (ssor on CPU, jacobi on GPU)
+    ssor_relaxation: float
+    reorder_interval: int
+    courant: float           # max |u| Δt / l0 [-]
+    viscous_number: float    # ν Δt / l0² [-]
+    bounds: tuple[float, float, float, float]  # domain x_min, x_max, z_min, z_max [m]
+    grid_margin: float       # extra cell-grid extent around the domain [m] (wall layers)
+
+    def stable_dt(self, max_speed: float) -> float:
+        """Δt ≤ C l0 / max|u| (Courant) and ≤ V l0² / ν (viscous) [s]; ``inf`` when neither limits."""
+        limit = math.inf
+        if max_speed > 0.0:
+            limit = self.courant * self.particle_spacing / max_speed
+        if self.viscosity > 0.0:
+            limit = min(limit, self.viscous_number * self.particle_spacing**2 / self.viscosity)
+        return limit

@@ -1,0 +1,136 @@
+"""Reading ``run.h5`` back: the layout ``hdf5.py`` writes (``docs/output.md``), as arrays with their meaning.
+
+    with RunFile("recordings/dam_break-…") as run:      # a run folder or the file itself
+        t, p = run.probe("p_bottom")                    # [s], [k, components] in the probe's units
+        x = run.particle_positions(-1)                  # [N, 2] m, the last frame
+        run.status, run.solver("ppe_iterations")
+
+Anything missing or unreadable is a :class:`~tidemmps.errors.SceneError` naming the file and the dataset (the run
+folder is the input of ``tidemmps validate`` and of the tests).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from tidemmps.contract.frames import Event
+from tidemmps.contract.kinds import FLUID
+from tidemmps.errors import SceneError
+
+FILE_NAME = "run.h5"
+
+
+class RunFile:
+    """An open ``run.h5`` (read-only); use it as a context manager or call ``close``."""
+
+    def __init__(self, path: str | Path):
+        path = Path(path)
+        self.path = path / FILE_NAME if path.is_dir() else path
+        if not self.path.is_file():
+            raise SceneError(str(self.path), "", "file not found (expected a run folder written by tidemmps run)")
+        try:
+            self._file = h5py.File(self.path, "r")
+        except OSError as exc:
+            raise SceneError(str(self.path), "", f"not a readable HDF5 file ({exc})") from None
+
+    def __enter__(self) -> RunFile:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._file.close()
+
+    def _read(self, key: str) -> np.ndarray:
+        try:
+            return self._file[key][()]
+        except (KeyError, OSError) as exc:
+            raise SceneError(str(self.path), f"/{key}", f"cannot read the dataset ({exc})") from None
+
+    def has(self, key: str) -> bool:
+        return key in self._file
+
+    # --- the run ----------------------------------------------------------------------------------------------
+    @property
+    def status(self) -> str:
+        """``running``, ``completed``, ``stopped: …`` or the failure message."""
+        return str(self._file.attrs["status"])
+
+    @property
+    def scene_text(self) -> str:
+        """The resolved scene TOML the run used."""
+        return str(self._file.attrs["scene"])
+
+    def attribute(self, name: str):
+        return self._file.attrs[name]
+
+    @property
+    def time(self) -> np.ndarray:
+        """Frame times [s], shape [F]."""
+        return self._read("time")
+
+    # --- particles --------------------------------------------------------------------------------------------
+    @property
+    def particle_kind(self) -> np.ndarray:
+        return self._read("particles/kind")
+
+    def particle_positions(self, frame: int) -> np.ndarray:
+        """Positions [N, 2] m at frame index ``frame`` (negative from the end)."""
+        return self._frame("particles/position", frame)
+
+    def particle_pressures(self, frame: int) -> np.ndarray:
+        """Pressures [N] Pa at frame index ``frame``."""
+        return self._frame("particles/pressure", frame)
+
+    def fluid_positions(self, frame: int) -> np.ndarray:
+        """Positions [n, 2] m of the fluid particles at frame index ``frame``."""
+        return self.particle_positions(frame)[self.particle_kind == FLUID]
+
+    def _frame(self, key: str, frame: int) -> np.ndarray:
+        if not self.has(key):
+            raise SceneError(str(self.path), f"/{key}", "not in this run (output.particles = false, or no fluid)")
+        return self._file[key][frame]
+
+    # --- probes, statistics, blocks, waves ------------------------------------------------------------------
+    @property
+    def probe_names(self) -> list[str]:
+        return list(self._file["probes"]) if self.has("probes") else []
+
+    def probe(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(times [s] [k], values [k, components]) of probe ``name``, in its units (``probe_units``)."""
+        return self._read(f"probes/{name}/time"), self._read(f"probes/{name}/value")
+
+    def probe_units(self, name: str) -> str:
+        return str(self._file[f"probes/{name}/value"].attrs["units"])
+
+    def events(self, name: str) -> list[Event]:
+        """The events an event probe (``block_motion``) logged, in order."""
+        key = f"probes/{name}/events"
+        time, block = self._read(f"{key}/time"), self._read(f"{key}/block")
+        shift, turn = self._read(f"{key}/displacement"), self._read(f"{key}/rotation")
+        return [Event(float(t), name, b.decode() if isinstance(b, bytes) else str(b), float(d), float(r))
+                for t, b, d, r in zip(time, block, shift, turn)]
+
+    @property
+    def solver_names(self) -> list[str]:
+        return list(self._file["solver"])
+
+    def solver(self, name: str) -> np.ndarray:
+        """One step statistic over every step, shape [S] (``step``, ``time``, ``dt``, ``ppe_iterations``, …)."""
+        return self._read(f"solver/{name}")
+
+    @property
+    def block_names(self) -> list[str]:
+        return [str(n) for n in self._file["blocks"].attrs["names"]] if self.has("blocks") else []
+
+    def block(self, name: str, quantity: str) -> np.ndarray:
+        """One quantity of block ``name`` over the frames (``position`` [F, 2] m, ``angle`` [F] rad, …)."""
+        return self._read(f"blocks/{name}/{quantity}")
+
+    def waves(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(frame times [s] [F], cell centres [m] [N], η [m] [F, N]) of the Boussinesq grid."""
+        return self._read("waves/time"), self._read("waves/x"), self._read("waves/eta")

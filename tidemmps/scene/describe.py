@@ -1,0 +1,86 @@
+"""What a scene would build, for ``tidemmps check``: on the host only (geometry and lattice sums), so nothing
+compiles and Taichi is not imported."""
+
+from __future__ import annotations
+
+import math
+
+from tidemmps.contract.kinds import DUMMY, FLUID, WALL
+from tidemmps.mps.lattice_constants import lattice_constants
+from tidemmps.mps.mound_law import mound_drag_coefficient
+from tidemmps.scene.build import check_dem_stability, check_physics, has_waves
+from tidemmps.scene.geometry import (
+    block_shapes,
+    block_spacing,
+    block_walls,
+    has_blocks,
+    has_fluid,
+    particle_set,
+    support_discs,
+)
+from tidemmps.scene.run_info import fluid_height
+from tidemmps.scene.settings import contact_law, coupling_settings, mps_settings
+from tidemmps.scene.wave_model import describe_wave_model
+
+
+def describe(scene) -> dict:
+    """Particle counts, n0 and λ, Δt with its Courant, viscous and gravity-wave numbers; blocks, coupling, mounds
+    and the wave model, each ``None`` when absent."""
+    shapes = block_shapes(scene)
+    check_physics(scene, shapes)
+    particles = particle_set(scene)
+    m, l0 = scene.mps, scene.mps.particle_spacing
+    cn, cl = lattice_constants(m.radius_density, l0), lattice_constants(m.radius_laplacian, l0)
+    height = fluid_height(particles, l0)
+    speed = math.sqrt(2.0 * scene.physics.gravity * height)  # free-fall speed over the fluid height
+    dt_max = scene.time.dt
+    dt = min(dt_max, mps_settings(scene).stable_dt(speed))
+    return {
+        "scene": scene.name,
+        "particles": {"fluid": particles.count_of(FLUID), "wall": particles.count_of(WALL),
+                      "dummy": particles.count_of(DUMMY), "total": particles.count},
+        "particle_spacing_m": l0,
+        "n0_density": cn.n0, "n0_laplacian": cl.n0, "lambda_m2": cl.lam, "lambda_over_l0_sq": cl.lam / l0**2,
+        "reference_speed_m_s": speed,
+        "dt_max_s": dt_max, "dt_at_reference_speed_s": dt,
+        "courant_at_dt_max": speed * dt_max / l0, "courant_at_dt": speed * dt / l0,
+        "viscous_number_at_dt": scene.physics.viscosity * dt / l0**2,
+        # Δt √(g H)/l0 at dt_max, against mps.stability.GRAVITY_WAVE_LIMIT
+        "gravity_wave_number_at_dt_max": dt_max * math.sqrt(scene.physics.gravity * height) / l0,
+        "pressure_solver": m.pressure_solver, "solver_tolerance": m.solver_tolerance,
+        "preconditioner": m.preconditioner, "source": m.source,
+        "gradient": m.gradient, "gradient_correction": m.gradient_correction,
+        "fluid": has_fluid(scene), "blocks": describe_blocks(scene, shapes), "waves": describe_waves(scene),
+        "coupling": describe_coupling(scene, shapes),
+        "mounds": [{"name": mound.name, "porosity": mound.porosity,
+                    "drag_constant_per_m": mound_drag_coefficient(mound.drag_coefficient, mound.porosity, l0)}
+                   for mound in scene.mound],
+    }
+
+
+def describe_coupling(scene, shapes) -> dict | None:
+    """Mode, α_b, band width, overlap-drag constant and drag reaction; ``None`` unless water and blocks meet."""
+    if not (has_fluid(scene) and has_blocks(scene)):
+        return None
+    c = coupling_settings(scene, [s.name for s in shapes])
+    return {"mode": c.mode, "alpha_b": c.alpha_b, "band_width_m": c.band_width, "drag_constant_per_m": c.drag_constant,
+            "drag_reaction": c.drag_reaction}
+
+
+def describe_blocks(scene, shapes) -> dict | None:
+    """Block counts, masses, contact constants and the DEM stability margin; ``None`` without blocks."""
+    if not shapes:
+        return None
+    m = min(s.particle_mass for s in shapes)
+    kn, eta_n, ks, eta_s = contact_law(scene).constants(m)
+    return {"count": len(shapes), "particles": sum(s.particle_count for s in shapes),
+            "supports": len(support_discs(scene)), "wall_segments": len(block_walls(scene)),
+            "spacing_m": block_spacing(scene), "mass_min_kg_per_m": min(s.mass for s in shapes),
+            "mass_max_kg_per_m": max(s.mass for s in shapes), "particle_mass_kg_per_m": m,
+            "kn": kn, "eta_n": eta_n, "ks": ks, "eta_s": eta_s, "substeps": scene.dem.substeps,
+            **check_dem_stability(scene, shapes)}
+
+
+def describe_waves(scene) -> dict | None:
+    """Grid, step and wave makers of the Boussinesq model; ``None`` without one."""
+    return describe_wave_model(scene) if has_waves(scene) else None

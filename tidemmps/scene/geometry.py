@@ -1,0 +1,99 @@
+"""Scene tables → the host geometry of ``tidemmps.geometry``: regions, walls, blocks, support discs, particles.
+
+The one place where the scene's geometric tables become geometry objects; used by the schema's cross-table checks
+(blocks buildable on their lattice) and by the builder.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tidemmps.contract.particles import ParticleSet
+from tidemmps.geometry.blocks import (
+    BlockShape,
+    polygon_shape,
+    rectangle_shape,
+    row_shapes,
+    support_points,
+    upward_chains,
+)
+from tidemmps.geometry.lattice import build_particles, wall_layer_counts
+from tidemmps.geometry.shapes import Box, Polygon, Polyline, Region, Wall, wall_segments
+
+
+def region(table) -> Region:
+    """A ``[[fluid]]``, ``[[mound]]`` or box/polygon ``[[wall]]`` table as a geometry region."""
+    if table.kind == "box":
+        return Box(table.x_min, table.x_max, table.z_min, table.z_max)
+    return Polygon(np.asarray(table.points, dtype=float))
+
+
+def wall(table) -> Wall:
+    return Polyline(np.asarray(table.points, dtype=float)) if table.kind == "polyline" else region(table)
+
+
+def domain_box(scene) -> Box:
+    d = scene.domain
+    return Box(d.x_min, d.x_max, d.z_min, d.z_max)
+
+
+def has_fluid(scene) -> bool:
+    """MPS water: fluid regions or filled mounds."""
+    return bool(scene.fluid) or any(m.fill for m in scene.mound)
+
+
+def has_blocks(scene) -> bool:
+    return bool(scene.block or scene.block_row)
+
+
+def particle_set(scene) -> ParticleSet:
+    """The MPS particles (fluid, wall, dummy): ``[[fluid]]`` regions, then filled mounds; empty without water."""
+    if not has_fluid(scene):
+        return ParticleSet.empty()
+    m = scene.mps
+    wall_layers, total_layers = wall_layer_counts(m.radius_density, m.radius_laplacian)
+    fluids = [(region(f), tuple(f.velocity)) for f in scene.fluid]
+    fluids += [(region(mound), (0.0, 0.0)) for mound in scene.mound if mound.fill]
+    return build_particles(domain_box(scene), m.particle_spacing, [wall(w) for w in scene.wall], fluids,
+                           wall_layers, total_layers)
+
+
+def block_spacing(scene) -> float:
+    """d0 [m]: ``dem.particle_spacing``, or the MPS spacing when that is 0."""
+    return scene.dem.particle_spacing or scene.mps.particle_spacing
+
+
+def entry_shapes(entry, spacing: float) -> list[BlockShape]:
+    """The blocks of one ``[[block]]`` (one) or ``[[block_row]]`` (a row or layers) entry; ValueError if the entry
+    cannot be built on the lattice of ``spacing`` d0 [m]."""
+    material = dict(density=entry.density, velocity=entry.velocity, angular_velocity=entry.angular_velocity,
+                    fixed=entry.fixed, release_time=entry.release_time)
+    if not hasattr(entry, "kind"):  # a [[block_row]]
+        return row_shapes(entry.name, entry.start, entry.end, entry.width, entry.height, spacing, count=entry.count,
+                          gap=entry.gap, offset=entry.offset, clearance=entry.clearance, layers=entry.layers,
+                          stagger=entry.stagger, **material)
+    angle = float(np.radians(entry.angle_deg))
+    if entry.kind == "rectangle":
+        return [rectangle_shape(entry.name, entry.center, entry.width, entry.height, angle, spacing, **material)]
+    return [polygon_shape(entry.name, entry.points, angle, spacing, **material)]
+
+
+def block_shapes(scene) -> list[BlockShape]:
+    """Every block of the scene, ``[[block]]`` entries first, then the ``[[block_row]]`` blocks, in file order."""
+    d0 = block_spacing(scene)
+    return [shape for entry in [*scene.block, *scene.block_row] for shape in entry_shapes(entry, d0)]
+
+
+def block_walls(scene) -> np.ndarray:
+    """The wall surfaces blocks touch, as segments [k, 2, 2] [m]."""
+    return wall_segments([wall(w) for w in scene.wall])
+
+
+def support_discs(scene) -> np.ndarray:
+    """Centres [k, 2] [m] of every ``[[support]]`` disc and of the support discs on mounds with ``supports``."""
+    d0 = block_spacing(scene)
+    rows = [support_points(s.points, s.spacing or d0) for s in scene.support]
+    for mound in scene.mound:
+        if mound.supports:
+            rows += [support_points(chain, d0) for chain in upward_chains(mound.points)]
+    return np.concatenate(rows) if rows else np.zeros((0, 2))

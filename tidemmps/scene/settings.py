@@ -1,0 +1,70 @@
+"""Scene tables → the settings dataclasses of the solvers, field by field.
+
+A settings class declares what its solver needs and no defaults; :func:`settings_from` fills every field from the
+key of the same name in the given tables (their defaults and units live only in the schema), and takes the
+fields that are derived from several keys (spacings in metres, domain bounds) as keyword arguments.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from tidemmps.boussinesq.settings import BoussinesqSettings
+from tidemmps.coupling.settings import CouplingSettings
+from tidemmps.dem.contact_law import ContactLaw
+from tidemmps.dem.settings import DEMSettings
+from tidemmps.geometry.lattice import wall_layer_counts
+from tidemmps.mps.settings import MPSSettings
+from tidemmps.scene.geometry import block_spacing
+
+
+def settings_from(cls, *tables, **derived):
+    """An instance of the dataclass ``cls``: each field from ``derived`` if given there, else from the first table
+    that has a key of that name. A field found in neither is a programming error (``TypeError``)."""
+    values = {}
+    for field in dataclasses.fields(cls):
+        if field.name in derived:
+            values[field.name] = derived[field.name]
+            continue
+        for table in tables:
+            if field.name in type(table).model_fields:
+                values[field.name] = getattr(table, field.name)
+                break
+        else:
+            raise TypeError(f"{cls.__name__}.{field.name} is neither a scene key nor derived")
+    return cls(**values)
+
+
+def bounds(scene) -> tuple[float, float, float, float]:
+    d = scene.domain
+    return d.x_min, d.x_max, d.z_min, d.z_max
+
+
+def mps_settings(scene) -> MPSSettings:
+    m = scene.mps
+    _, total = wall_layer_counts(m.radius_density, m.radius_laplacian)
+    return settings_from(MPSSettings, m, scene.physics, scene.time, bounds=bounds(scene),
+                         grid_margin=(total + 1) * m.particle_spacing)
+
+
+def contact_law(scene) -> ContactLaw:
+    return settings_from(ContactLaw, scene.dem)
+
+
+def dem_settings(scene) -> DEMSettings:
+    return settings_from(DEMSettings, scene.dem, scene.physics, scene.time, particle_spacing=block_spacing(scene),
+                         law=contact_law(scene), bounds=bounds(scene))
+
+
+def coupling_settings(scene, block_names: list[str]) -> CouplingSettings:
+    """``coupling.band_width`` is in fluid spacings (the band averages the water's pressure noise over that many
+    particle layers): r_elb = band_width × l0."""
+    c, l0 = scene.coupling, scene.mps.particle_spacing
+    return settings_from(CouplingSettings, c, scene.physics, band_width=c.band_width * l0,
+                         alpha_b=c.effective_alpha_b, drag_reaction=c.effective_drag_reaction, fluid_spacing=l0,
+                         block_spacing=block_spacing(scene),
+                         highlight_block=block_names.index(c.highlight_block) if c.highlight_block else -1)
+
+
+def wave_settings(scene, sponge) -> BoussinesqSettings:
+    return settings_from(BoussinesqSettings, scene.boussinesq, scene.physics, dt_max=scene.time.dt, sponge=sponge)

@@ -1,0 +1,144 @@
+"""The loop: stages advance on one clock, callbacks run on their schedules.
+
+    before the first step: the callbacks due at the start (the frame at t = 0)
+    until the stop time, a step limit or a stop request:
+        dt = min(time.dt, every stage's stable Δt)
+        every stage advances from t to t + dt, in order
+        t ← t + dt; the step's statistics are gathered from the stages
+        the callbacks due now run, in the order they were added (health first)
+
+The loop knows the list of stages (``tidemmps.contract.stage.Stage``), not the physics: a scene without blocks
+simply has no block stage. A callback is a callable ``callback(sim)`` with an optional ``start(sim)`` and
+``finish(status)``; the schedules are in ``schedules.py``, the standard callbacks in ``callbacks.py``.
+"""
+
+from __future__ import annotations
+
+import time as wallclock
+from dataclasses import replace
+
+import numpy as np
+
+from tidemmps.contract.frames import Snapshot, StepStats
+from tidemmps.contract.run_info import StatisticSpec
+from tidemmps.contract.stage import Stage
+from tidemmps.simulation.callbacks import HealthCheck, ObserveEvents, RunSummary
+from tidemmps.simulation.clock import Clock
+from tidemmps.simulation.schedules import IterationInterval, Schedule
+
+TIME_TOLERANCE_REL = 1e-12  # a time within this fraction of max(1 s, the stop time) of a target counts as reached
+
+
+class Simulation:
+    """A scene's stages and probes on one clock. ``stages`` in the order they advance; ``probes`` measure every
+    output frame (``snapshot``) and, for event probes, every step."""
+
+    def __init__(self, stages: list[Stage], clock: Clock, probes=()):
+        names = [stage.name for stage in stages]
+        if len(set(names)) != len(names):
+            raise ValueError(f"stage names must be unique, got {names}")
+        self.stages, self.clock, self.probes = list(stages), clock, list(probes)
+        self.time = 0.0
+        self.iteration = 0
+        self.wall_time = 0.0
+        self.last_step: StepStats | None = None
+        self.stop_reason: str | None = None
+        self.time_tolerance = TIME_TOLERANCE_REL * max(1.0, clock.stop)
+        self.callbacks: list[tuple[Schedule, object]] = []
+        self.add_callback(HealthCheck(), IterationInterval(1))
+        watchers = [probe for probe in self.probes if probe.events]
+        if watchers:
+            self.add_callback(ObserveEvents(watchers), IterationInterval(1))
+        integer = tuple(spec.name for spec in self.statistic_specs() if spec.integer)
+        self.summary = RunSummary(integer)
+        self.add_callback(self.summary, IterationInterval(1))
+        self._started = False
+
+    # --- what the simulation is made of ---------------------------------------------------------------------
+    def stage(self, name: str) -> Stage:
+        for stage in self.stages:
+            if stage.name == name:
+                return stage
+        raise KeyError(f"no stage named {name!r}; this simulation has {[s.name for s in self.stages]}")
+
+    def has_stage(self, name: str) -> bool:
+        return any(stage.name == name for stage in self.stages)
+
+    def statistic_specs(self) -> tuple[StatisticSpec, ...]:
+        return tuple(spec for stage in self.stages for spec in stage.statistic_specs())
+
+    def counts(self) -> dict[str, int]:
+        counts: dict[str, int] = {}
+        for stage in self.stages:
+            counts.update(stage.counts())
+        return counts
+
+    def add_callback(self, callback, schedule: Schedule) -> None:
+        """Run ``callback(sim)`` whenever ``schedule`` is due, after the callbacks added before it."""
+        self.callbacks.append((schedule, callback))
+
+    def request_stop(self, reason: str) -> None:
+        """End the run after the current step (a stop rule's way out); ``reason`` becomes the run's status."""
+        self.stop_reason = reason
+
+    # --- one step ------------------------------------------------------------------------------------------------
+    def step(self) -> StepStats:
+        """Advance every stage by one step of the clock; returns (and keeps as ``last_step``) its statistics."""
+        dt = self.clock.dt(self.stages)
+        for stage in self.stages:
+            stage.advance(dt, self.time)
+        self.time += dt
+        self.iteration += 1
+        values: dict[str, float] = {}
+        for stage in self.stages:
+            values.update(stage.statistics())
+        self.last_step = StepStats(self.iteration, self.time, dt, values)
+        return self.last_step
+
+    def step_view(self) -> dict[str, object]:
+        view: dict[str, object] = {}
+        for stage in self.stages:
+            view.update(stage.step_view())
+        return view
+
+    def snapshot(self) -> Snapshot:
+        """The output frame now: every stage's part (one device-to-host copy each), the probes, the new events."""
+        parts: dict[str, object] = {}
+        for stage in self.stages:
+            parts.update(stage.frame())
+        snap = Snapshot(self.iteration, self.time, **parts)
+        values = {p.name: np.asarray(p.measure(snap), dtype=np.float64) for p in self.probes}
+        events = tuple(event for p in self.probes for event in p.take_events())
+        return replace(snap, probes=values, events=events)
+
+    # --- the run -------------------------------------------------------------------------------------------------
+    def run(self, stop: float | None = None, max_steps: int | None = None) -> None:
+        """Advance to ``stop`` (default the clock's), ``max_steps`` more steps or a stop request, running the
+        callbacks; exceptions propagate after the wall time is counted (the files the callbacks wrote stay as
+        they are: whoever opened them closes them)."""
+        stop = self.clock.stop if stop is None else stop
+        self.time_tolerance = TIME_TOLERANCE_REL * max(1.0, stop)
+        first = self.iteration
+        start = wallclock.perf_counter()
+        try:
+            if not self._started:
+                self._started = True
+                for schedule, callback in self.callbacks:
+                    if hasattr(callback, "start"):
+                        callback.start(self)
+                    if schedule.start(self):
+                        callback(self)
+            while not (self.time >= stop - self.time_tolerance or self.stop_reason is not None
+                       or (max_steps is not None and self.iteration - first >= max_steps)):
+                self.step()
+                for schedule, callback in self.callbacks:
+                    if schedule.due(self):
+                        callback(self)
+        finally:
+            self.wall_time += wallclock.perf_counter() - start
+
+    def finish(self, status: str) -> None:
+        """Tell every callback the run is over (flushes buffered output); call once, before closing recorders."""
+        for _, callback in self.callbacks:
+            if hasattr(callback, "finish"):
+                callback.finish(status)
