@@ -65,24 +65,32 @@ def make_scene():
     return build_scene
 
 
+DATA = REPO / "tests" / "data"
+
+
 @pytest.fixture(scope="session")
-def shared_data() -> Path:
-    """``../shared/data`` beside the repository: measured and analytic reference data sets."""
-    path = REPO.parent / "shared" / "data"
-    if not path.is_dir():
-        pytest.fail(f"reference data not found at {path}")
-    return path
+def reference_data() -> Path:
+    """``tests/data``: the measured and analytic reference data sets the tests compare with (each file starts with
+    ``#`` lines naming its source and setup)."""
+    return DATA
 
 
-def run_in_memory(scene, **run_kwargs):
-    """Build ``scene``, run it to its stop time into a MemoryRecorder (opened with the real RunInfo); returns
-    ``(simulation, recorder)``."""
+def run_in_memory(scene, stop=None, max_steps=None):
+    """Build ``scene``, run it (to its stop time, ``stop`` or ``max_steps``) into a MemoryRecorder opened with the
+    real RunInfo, as ``tidemmps run`` would; returns ``(simulation, recorder)``."""
     from tidemmps.recorders import MemoryRecorder
-    from tidemmps.run import run_info
-    from tidemmps.scene.build import build_particle_set, build_simulation
+    from tidemmps.scene.build import build_simulation
+    from tidemmps.scene.geometry import particle_set
+    from tidemmps.scene.run_info import run_info
+    from tidemmps.simulation import add_output
 
-    simulation = build_simulation(scene)
+    particles = particle_set(scene)
+    simulation = build_simulation(scene, particles)
     recorder = MemoryRecorder()
-    recorder.open(run_info(scene, build_particle_set(scene), simulation))
-    simulation.run(recorder, **run_kwargs)
+    recorder.open(run_info(scene, particles, simulation))
+    add_output(simulation, recorder, scene.output.interval)
+    try:
+        simulation.run(stop, max_steps)
+    finally:
+        simulation.finish("completed")
     return simulation, recorder

@@ -10,7 +10,7 @@ POSITION_ON_LATTICE_ABS = 1e-9  # [spacings] lattice sites are origin + (i + 1/2
 NEIGHBOR_RADIUS_TIE_REL = 1e-12  # a pair this close to the list radius may fall either side of |d| < r in f64
 
 # --- published reference values -------------------------------------------------------------------------
-PHYSICS_TABLE_ABS = 1e-4  # physics.md §1.1 prints n0, λ/l0² and 2d/(λ n0) l0² to four decimals
+PHYSICS_TABLE_ABS = 1e-4  # docs/physics.md §1.1 prints n0, λ/l0² and 2d/(λ n0) l0² to four decimals
 
 # --- pressure solvers -----------------------------------------------------------------------------------
 CG_TOLERANCE = 1e-12  # issue 2: in-kernel CG driven to a residual this small ...

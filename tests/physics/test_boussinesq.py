@@ -11,7 +11,7 @@ import pytest
 from tests import tolerances as tol
 from tests.conftest import load_named_scene, run_in_memory
 from tidemmps.boussinesq import dispersion
-from tidemmps.boussinesq.build import wave_model
+from tidemmps.scene.wave_model import wave_model
 from tidemmps.boussinesq.makers import solitary_celerity
 from tidemmps.diagnostics.validation import read_reference
 from tidemmps.diagnostics.waves import (
@@ -57,8 +57,8 @@ def flat_wave_run(kh: float, cells_per_wavelength: float = 40.0, sponge_right: b
     return np.array(gauges), amplitudes, k, scene.wave_maker[0].height
 
 
-def test_dispersion_relation_matches_reference_table(shared_data):
-    columns, rows = read_reference(shared_data / "dispersion_boussinesq_vs_airy.csv")
+def test_dispersion_relation_matches_reference_table(reference_data):
+    columns, rows = read_reference(reference_data / "dispersion_boussinesq_vs_airy.csv")
     kh = rows[:, columns.index("kh")]
     ms = [dispersion.phase_speed(q, 1.0, 1.0, BETA) for q in kh]
     airy = [dispersion.airy_phase_speed(q, 1.0, 1.0) for q in kh]
@@ -73,7 +73,7 @@ def test_dispersion_relation_matches_reference_table(shared_data):
 
 
 @pytest.mark.parametrize("kh", [0.5, 1.0, 1.5, 2.0, 2.5, 3.0])
-def test_phase_speed_and_generated_height(kh, shared_data):
+def test_phase_speed_and_generated_height(kh, reference_data):
     """Phase speed from the phase fall over three wavelengths vs the model relation (and Airy, reported);
     the incident height separated from the sponge's reflection vs the source's target."""
     x, amplitudes, k, height = flat_wave_run(kh)
@@ -155,15 +155,15 @@ def test_source_volume_is_all_the_mass_there_is():
     assert worst <= tol.MASS_ROUNDOFF_REL * scale
 
 
-def test_solitary_wave_keeps_height_and_celerity(shared_data):
-    columns, rows = read_reference(shared_data / "solitary_wave_analytic.csv")
+def test_solitary_wave_keeps_height_and_celerity(reference_data):
+    columns, rows = read_reference(reference_data / "solitary_wave_analytic.csv")
     scene = load_named_scene("solitary_wave")
     h, height = scene.boussinesq.depth, scene.wave_maker[0].height
     row = rows[np.argmin(np.abs(rows[:, 0] - height / h))]
     assert row[0] == pytest.approx(0.1)
     simulation, recorder = run_in_memory(scene)
     t, eta = recorder.wave_series()
-    x = simulation.waves.grid.x
+    x = simulation.stage("waves").grid.x
     crests = np.array([crest(x, e) for e in eta])
     travelled = (crests[-1, 0] - crests[0, 0]) / h
     heights = crests[:, 1] / height
@@ -215,11 +215,11 @@ def bar_run():
     return run_in_memory(load_named_scene("submerged_bar", ["time.stop=39.5"]))
 
 
-def test_submerged_bar_gauges(bar_run, shared_data):
+def test_submerged_bar_gauges(bar_run, reference_data):
     """Per-gauge nRMS after one common shift (fitted at gauge 4), shape error after each gauge's own best
     shift, and the phase error (own − common shift); gauges 4–7 bounded."""
     simulation, recorder = bar_run
-    _, rows = read_reference(shared_data / "beji_battjes_1993_bar_caseA_gauges.csv")
+    _, rows = read_reference(reference_data / "beji_battjes_1993_bar_caseA_gauges.csv")
     period = 2.02
     series = {}
     for g in range(4, 12):

@@ -44,7 +44,7 @@ def submerged():
         while simulation.time < scene.time.stop - 1e-9:
             simulation.step()
             if simulation.time > tol.SETTLING_TIME:
-                forces = simulation.coupling.band_forces()
+                forces = simulation.stage("fluid_blocks").band_forces()
                 paper.append(forces["paper"][:, 1])
                 consistent.append(forces["consistent"][:, 1])
         buoyancy = np.array([scene.physics.density * scene.physics.gravity * w * h for w, h in SIZES])
@@ -65,7 +65,7 @@ def test_paper_mode_without_its_alpha_b_overestimates_buoyancy(submerged):
 
 def test_paper_mode_overestimates_buoyancy_by_the_band_width(submerged):
     for band, (paper, _) in submerged.items():
-        expected = np.array([(h + band * L0) / h for _, h in SIZES])  # physics.md §7.1: (H + r_elb) / H
+        expected = np.array([(h + band * L0) / h for _, h in SIZES])  # docs/physics.md §7.1: (H + r_elb) / H
         assert np.abs(paper / expected - 1.0).max() < tol.BUOYANCY_PAPER_REL, (band, paper, expected)
     # the paper's alpha_b = 0.5 restores buoyancy for blocks 4 d0 thick with r_elb = 4 d0
     assert abs(0.5 * submerged[4.0][0][0] - 1.0) < tol.BUOYANCY_PAPER_REL
@@ -82,9 +82,10 @@ def water_level_beside(frame, shape_index, recorder, spacing):
     spec = recorder.info.blocks[shape_index]
     x_c = frame.blocks.position[shape_index, 0]
     half = 0.5 * np.ptp(spec.outline[:, 0])
-    x = frame.position[:, 0]
+    position = frame.particles.position
+    x = position[:, 0]
     beside = (np.abs(x - x_c) > half + spacing) & (np.abs(x - x_c) < half + 4 * spacing)
-    return frame.position[beside, 1].max()
+    return position[beside, 1].max()
 
 
 FINE = 0.005  # [m] the draft test's spacing: 16 x 8 particles per block (see FLOATING_DRAFT_REL)
@@ -166,7 +167,7 @@ def test_seepage_through_a_permeable_duct_matches_the_drag_law():
     _, right = recorder.probe_series("level_right")
     _, velocity = recorder.probe_series("duct_velocity")
     mound = scene.mound[0]
-    k = 0.5 * mound.drag_coefficient * (1 - mound.porosity) / mound.porosity / L0
+    k = 0.5 * mound.drag_coefficient * (1 - mound.porosity) / mound.porosity / L0  # K of the drag law, restated
     length = np.ptp([p[0] for p in mound.points])
     quasi_steady = t > 0.3
     u = velocity[quasi_steady, 0]
@@ -183,16 +184,16 @@ def test_dam_break_flows_through_the_permeable_layer_and_keeps_its_volume():
 
     scene = load_named_scene("porous_dam_break", ["time.stop=1.0"])
     simulation = build_simulation(scene)
-    fluid = simulation.fluid
+    fluid = simulation.stage("fluid")
     n0 = fluid.const_n.n0
     inside_counts, densities = [], []
     while simulation.time < scene.time.stop - 1e-9:
         simulation.step()
-        if simulation.step_count % 20 == 0:
+        if simulation.iteration % 20 == 0:
             kind, flag = fluid.state.kind.to_numpy(), fluid.fields.flag.to_numpy()
             interior = (kind == 0) & (flag != SURFACE)
             densities.append(fluid.fields.number_density.to_numpy()[interior].mean())
-            inside_counts.append(simulation.mound.inside_mask().sum())
+            inside_counts.append(fluid.mound.inside_mask().sum())
     volume = n0 / np.array(densities)  # volume relative to the initial lattice, from the mean number density
     print(f"porous dam break: volume {volume.min():.4f}-{volume.max():.4f} of the initial")
     assert np.abs(volume - 1.0).max() < tol.POROUS_VOLUME_REL, (volume.min(), volume.max())
@@ -211,7 +212,7 @@ def test_dam_break_pushes_a_free_block_downstream_and_stays_stable():
     print(f"dam break block: moved {position[-1, 0] - position[0, 0]:.3f} m downstream")
     assert position[-1, 0] - position[0, 0] > 0.08  # moved downstream by more than its own width
     assert np.isfinite(position).all()
-    host = simulation.fluid.state.to_host()
+    host = simulation.stage("fluid").state.to_host()
     assert np.isfinite(host["position"]).all() and np.isfinite(host["pressure"]).all()
     assert [e.block for e in recorder.events()] == ["block"]
     assert simulation.time >= scene.time.stop

@@ -9,25 +9,23 @@ import math
 import pytest
 
 from tidemmps.diagnostics.validation import dam_break_errors, read_reference
-from tidemmps.recorders import MemoryRecorder
 from tidemmps.scene import load_scene
-from tidemmps.scene.build import build_simulation
 from tests import tolerances as tol
+from tests.conftest import run_in_memory
 
 L = 0.146
 
 
 @pytest.fixture(scope="module")
-def record(scene_path, shared_data):
+def record(scene_path, reference_data):
     scene = load_scene(scene_path("dam_break"), ["output.interval=0.0025"])
-    rec = MemoryRecorder()
-    build_simulation(scene).run(rec)
+    _, rec = run_in_memory(scene)
     t, front = rec.probe_series("front")
     _, height = rec.probe_series("column_height")
     g = scene.physics.gravity
     shift = tol.DAM_BREAK_TIME_SHIFT_T / math.sqrt(2 * g / L)
-    _, front_ref = read_reference(shared_data / "martin_moyce_1952_n2_2_front_table.csv")
-    _, height_ref = read_reference(shared_data / "martin_moyce_1952_n2_2_height_table.csv")
+    _, front_ref = read_reference(reference_data / "martin_moyce_1952_n2_2_front_table.csv")
+    _, height_ref = read_reference(reference_data / "martin_moyce_1952_n2_2_height_table.csv")
     return dam_break_errors(t, front[:, 0], height[:, 0], L, g, shift, front_ref, height_ref)
 
 

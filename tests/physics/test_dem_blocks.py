@@ -1,6 +1,6 @@
 """DEM blocks without water (issue 3) against analytic results, through the scene loader and the recorders.
 
-Incline and toppling references: ``../shared/data/dem_block_on_incline_analytic.csv`` and
+Incline and toppling references: ``tests/data/dem_block_on_incline_analytic.csv`` and
 ``dem_block_toppling_analytic.csv``; restitution: the contact law's own continuous-time prediction
 (``dem.contact_law.flat_impact_restitution``).
 """
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from tidemmps.dem.contact_law import flat_impact_restitution
-from tidemmps.scene.build import contact_law
+from tidemmps.scene.settings import contact_law
 from tests import tolerances as tol
 from tests.conftest import build_scene, load_named_scene, run_in_memory
 
@@ -24,8 +24,8 @@ def read_csv(path):
         return list(csv.DictReader(line for line in handle if not line.startswith("#") and line.strip()))
 
 
-def incline_rows(shared_data, angle_deg):
-    return [row for row in read_csv(shared_data / "dem_block_on_incline_analytic.csv")
+def incline_rows(reference_data, angle_deg):
+    return [row for row in read_csv(reference_data / "dem_block_on_incline_analytic.csv")
             if float(row["alpha_deg"]) == angle_deg]
 
 
@@ -53,8 +53,8 @@ def run_incline(friction, *overrides, stop=1.0):
 
 
 @pytest.fixture(scope="module")
-def incline_30(shared_data):
-    return {float(row["mu"]): row for row in incline_rows(shared_data, 30.0)}
+def incline_30(reference_data):
+    return {float(row["mu"]): row for row in incline_rows(reference_data, 30.0)}
 
 
 @pytest.mark.parametrize("friction", [0.2, 0.4])
@@ -94,7 +94,7 @@ def drop(*overrides):
     _, velocity = recorder.block_series("block", "velocity")
     _, spin = recorder.block_series("block", "angular_velocity")
     down, up = -velocity[:, 1].min(), velocity[:, 1].max()
-    shape = simulation.blocks.shapes[0]
+    shape = simulation.stage("blocks").shapes[0]
     fall = shape.center[1] - 0.5 * (shape.outline[:, 1].max() - shape.outline[:, 1].min())
     half_width = 0.5 * (shape.outline[:, 0].max() - shape.outline[:, 0].min())
     return scene, shape, down, up, np.abs(spin).max() * half_width / down, fall
@@ -104,7 +104,7 @@ def test_dropped_block_never_rebounds_faster_than_it_hits():
     scene, shape, down, up, spin, fall = drop()
     assert down == pytest.approx(math.sqrt(2 * scene.physics.gravity * fall), rel=0.02)  # free fall before impact
     assert up < down
-    assert up / down < 0.05  # the paper's constants are over-damped (physics.md §6.3)
+    assert up / down < 0.05  # the paper's constants are over-damped (docs/physics.md §6.3)
     assert spin < tol.SYMMETRIC_SPIN_REL  # a flat, symmetric impact gives no spin
 
 
@@ -154,8 +154,8 @@ def tilted_block_scene(tilt_deg, width, height, spacing=D0):
 
 
 @pytest.fixture(scope="module")
-def tipping(shared_data):
-    row = next(r for r in read_csv(shared_data / "dem_block_toppling_analytic.csv") if float(r["b_over_h"]) == 0.5)
+def tipping(reference_data):
+    row = next(r for r in read_csv(reference_data / "dem_block_toppling_analytic.csv") if float(r["b_over_h"]) == 0.5)
     return float(row["alpha_tip_deg"]), float(row["mu_min_to_tip_before_slide"])
 
 
@@ -211,9 +211,9 @@ def test_off_centre_collision_conserves_linear_and_angular_momentum():
     linear, angular = momenta(recorder)
     _, spin = recorder.block_series("a", "angular_velocity")
     assert np.abs(spin).max() > 0.5  # the impact really was off-centre
-    assert max(s.contact_count for s in recorder.steps) > 0
-    assert recorder.steps[-1].contact_count == 0  # they separated again ...
-    assert (simulation.blocks.fields.partner.to_numpy() == -1).all()  # ... and the contact history was released
+    assert max(s["contact_count"] for s in recorder.steps) > 0
+    assert recorder.steps[-1]["contact_count"] == 0  # they separated again ...
+    assert (simulation.stage("blocks").fields.partner.to_numpy() == -1).all()  # ... and the contact history was released
     scale = 2 * 7.36 * 0.5 * 0.1  # |M v r| of one block [kg m²/s per m]
     assert np.abs(linear - linear[0]).max() <= tol.MOMENTUM_CONSERVATION_REL * 2 * 7.36 * 0.5
     assert np.abs(angular - angular[0]).max() <= tol.MOMENTUM_CONSERVATION_REL * scale
@@ -221,7 +221,7 @@ def test_off_centre_collision_conserves_linear_and_angular_momentum():
 
 def test_rectangle_mass_properties_equal_the_analytic_values():
     scene = load_named_scene("block_stack", ["dem.particle_spacing=0.005", "block_row[0].density=2400.0"])
-    from tidemmps.geometry.blocks import block_shapes
+    from tidemmps.scene.geometry import block_shapes
 
     shapes = block_shapes(scene)
     width, height, rho = 0.08, 0.04, 2400.0
@@ -248,7 +248,7 @@ def test_block_dropped_on_support_discs_rests_in_their_gaps():
         support=[{"points": [[0.0, 0.0], [0.4, 0.0]]}],
         block=[{"kind": "rectangle", "name": "armour", "center": [0.2, 0.04], "width": 0.08, "height": 0.04}])
     simulation, recorder = run_in_memory(scene)
-    assert simulation.blocks.fields.support_count == 41
+    assert simulation.stage("blocks").fields.support_count == 41
     _, velocity = recorder.block_series("armour", "velocity")
     _, position = recorder.block_series("armour", "position")
     assert velocity[:, 1].max() < tol.SUPPORT_REBOUND_FRACTION * -velocity[:, 1].min()
@@ -260,7 +260,7 @@ def test_block_dropped_on_support_discs_rests_in_their_gaps():
 
 
 def test_polygon_block_is_filled_on_the_lattice_and_keeps_its_mass_centre():
-    from tidemmps.geometry.blocks import block_shapes
+    from tidemmps.scene.geometry import block_shapes
 
     triangle = [[0.1, 0.1], [0.2, 0.1], [0.1, 0.205]]  # no lattice site on the slanted edge
     scene = build_scene(dem={"particle_spacing": D0},

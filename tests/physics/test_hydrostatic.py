@@ -3,10 +3,9 @@
 import numpy as np
 import pytest
 
-from tidemmps.recorders import MemoryRecorder
 from tidemmps.scene import load_scene
-from tidemmps.scene.build import build_simulation
 from tests import tolerances as tol
+from tests.conftest import run_in_memory
 
 SETTLE = 0.5  # [s] discarded start: the column compresses under gravity and rings
 
@@ -14,9 +13,7 @@ SETTLE = 0.5  # [s] discarded start: the column compresses under gravity and rin
 @pytest.fixture(scope="module")
 def tank(scene_path):
     scene = load_scene(scene_path("hydrostatic_tank"))
-    sim = build_simulation(scene)
-    rec = MemoryRecorder()
-    sim.run(rec)
+    sim, rec = run_in_memory(scene)
     return scene, sim, rec
 
 
@@ -65,7 +62,7 @@ def test_free_surface_does_not_drift(tank):
 def test_no_particle_escapes_and_water_stays_still(tank):
     scene, sim, rec = tank
     assert rec.frames[-1].time == pytest.approx(scene.time.stop, abs=scene.time.dt)
-    host = sim.fluid.state.to_host()
+    host = sim.stage("fluid").state.to_host()
     fluid = host["kind"] == 0
     d = scene.domain
     x, z = host["position"][fluid].T
@@ -79,8 +76,6 @@ def test_hs_ecs_source_holds_the_still_water_level(scene_path):
     SimulationError). Its mean pressure at mid-depth is 2.7 % high at this Δt, outside HYDROSTATIC_PRESSURE_REL
     (docs/mps.md)."""
     scene = load_scene(scene_path("hydrostatic_tank"), ['mps.source="hs_ecs"'])
-    sim = build_simulation(scene)
-    rec = MemoryRecorder()
-    sim.run(rec)
+    sim, rec = run_in_memory(scene)
     assert_level_held(scene, rec)
     assert_water_still(scene, rec)

@@ -5,10 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from tidemmps.recorders import MemoryRecorder
 from tidemmps.scene import load_scene
-from tidemmps.scene.build import build_simulation, describe
-from tests.conftest import REPO
+from tidemmps.scene.describe import describe
+from tests.conftest import REPO, run_in_memory
 
 SCENES = sorted((REPO / "scenes").glob("*.toml"))
 SMOKE_STEPS = 5
@@ -19,13 +18,14 @@ def test_scene_runs_a_few_steps(path):
     scene = load_scene(path)
     info = describe(scene)
     assert info["particles"]["total"] > 0 or info["blocks"] or info["waves"]
-    rec = MemoryRecorder()
-    sim = build_simulation(scene)
-    sim.run(rec, max_steps=SMOKE_STEPS)
-    assert sim.step_count == SMOKE_STEPS
+    sim, rec = run_in_memory(scene, max_steps=SMOKE_STEPS)
+    assert sim.iteration == SMOKE_STEPS
     assert len(rec.steps) == SMOKE_STEPS
-    assert all(math.isfinite(s.max_speed) and s.ppe_residual <= scene.mps.solver_tolerance for s in rec.steps)
-    assert np.isfinite(rec.frames[0].pressure).all()
+    for stats in rec.steps:
+        assert all(math.isfinite(value) for value in stats.values.values())
+        assert stats.values.get("ppe_residual", 0.0) <= scene.mps.solver_tolerance
+    first = rec.frames[0]
+    assert first.particles is None or np.isfinite(first.particles.pressure).all()
 
 
 def test_scenes_are_shipped():

@@ -35,7 +35,7 @@ def test_block_run_summary_counts_blocks_and_builds_no_fluid(drop_dir):
     summary = json.loads((drop_dir / "run.json").read_text())
     assert summary["status"] == "completed" and summary["steps"] == 100
     assert summary["particle_counts"] == {"blocks": 1, "block_particles": 32, "supports": 0}
-    assert summary["ppe_iterations_max"] == 0
+    assert "ppe_iterations_max" not in summary  # no pressure equation was built
 
 
 def test_hdf5_holds_block_series_with_units(drop_dir):

@@ -1,11 +1,13 @@
-"""The contact law's constants and its stability bound (physics.md §6.3) against direct integration."""
+"""The contact law's constants and its stability bound (docs/physics.md §6.3) against direct integration."""
 
 import math
 
 import numpy as np
 import pytest
 
-from tidemmps.dem.contact_law import ContactLaw, critical_step, stability_limits
+from tidemmps.dem.contact_law import critical_step, spring_dashpot_constants, stability_limits
+from tidemmps.scene.settings import contact_law
+from tests.conftest import build_scene
 
 
 def symplectic_euler_grows(k, eta, m, dt, steps=4000):
@@ -29,16 +31,16 @@ def test_critical_step_separates_stable_from_unstable_integration(alpha_k, alpha
 
 
 def test_paper_constants_are_stable_with_ten_substeps_and_not_without():
-    law = ContactLaw()  # alpha_kn 0.1, alpha_cn 5, alpha_ks 2, alpha_cs 5 (Gotoh et al. 2008)
+    law = contact_law(build_scene())  # the defaults: alpha_kn 0.1, alpha_cn 5, alpha_ks 2, alpha_cs 5 (Gotoh et al. 2008)
     limits = stability_limits(law, [2300 * 0.01**2])
     worst = min(limit.critical_dt for limit in limits)
-    assert 1e-4 < worst < 1e-3  # dt_DEM = dt_MPS / 10 = 1e-4 s passes, 1e-3 s would not (physics.md §6.3 table)
+    assert 1e-4 < worst < 1e-3  # dt_DEM = dt_MPS / 10 = 1e-4 s passes, 1e-3 s would not (docs/physics.md §6.3 table)
     kn, eta_n, ks, eta_s = law.constants(0.23)
     assert (kn, eta_n, ks, eta_s) == pytest.approx((0.1 * 0.23e6, 5 * 230.0, 2 * 0.23e6, 5 * 230.0))
 
 
 def test_block_pairs_are_checked_with_the_reduced_mass():
-    law = ContactLaw()
+    law = contact_law(build_scene())
     wall_only = stability_limits(law, [0.23], block_pairs=False)
     both = stability_limits(law, [0.23])
     assert {limit.pair for limit in wall_only} == {"block-wall"}
@@ -48,3 +50,14 @@ def test_block_pairs_are_checked_with_the_reduced_mass():
     assert pair.critical_dt == pytest.approx(critical_step(kn, eta_n, 0.115))
     assert math.isinf(critical_step(0.0, 0.0, 1.0))
     assert np.isclose(critical_step(0.0, 2.0, 1.0), 1.0)
+
+
+
+def test_constants_follow_the_reconstructed_formulas():
+    """k = α m/Δt_ref², η = α m/Δt_ref (docs/physics.md §6.3), from the scene's [dem] table; the contact kernel
+    evaluates the same function (``spring_dashpot_constants``, as a ti.func), which the restitution tests of
+    tests/physics/test_dem_blocks.py check through the dynamics."""
+    law = contact_law(build_scene())
+    m = 0.23
+    assert law.constants(m) == spring_dashpot_constants(0.1, 5.0, 2.0, 5.0, 1e-3, m)
+    assert law.constants(m) == (0.1 * m / 1e-3**2, 5.0 * m / 1e-3, 2.0 * m / 1e-3**2, 5.0 * m / 1e-3)

@@ -9,9 +9,10 @@ from scipy.spatial import cKDTree
 
 from conftest import build_scene, load_named_scene
 from tolerances import POSITION_ON_LATTICE_ABS
-from tidemmps.geometry.lattice import DUMMY, FLUID, WALL, wall_layer_counts
+from tidemmps.contract.kinds import DUMMY, FLUID, WALL
+from tidemmps.geometry.lattice import wall_layer_counts
 from tidemmps.mps.lattice_constants import lattice_constants
-from tidemmps.scene.build import build_particle_set
+from tidemmps.scene.geometry import particle_set
 
 WALL_LAYERS, TOTAL_LAYERS = 2, 4  # for the default radii 2.1 / 3.1 l0
 
@@ -39,7 +40,7 @@ def test_wall_layer_counts():
 @pytest.fixture(scope="module")
 def dam_break():
     scene = load_named_scene("dam_break")
-    particles = build_particle_set(scene)
+    particles = particle_set(scene)
     return scene, particles, lattice_indices(particles, scene)
 
 
@@ -169,7 +170,7 @@ def sloped():
         fluid=[{"kind": "polygon", "points": WATER, "velocity": [0.1, 0.0]}],
         wall=TANK + [{"kind": "polygon", "points": RAMP, "name": "ramp"}],
     )
-    particles = build_particle_set(scene)
+    particles = particle_set(scene)
     return scene, particles, lattice_indices(particles, scene)
 
 

@@ -9,7 +9,7 @@ import pytest
 from conftest import build_scene
 from tolerances import NEIGHBOR_RADIUS_TIE_REL
 from tidemmps.errors import SimulationError
-from tidemmps.geometry.lattice import FLUID
+from tidemmps.contract.kinds import FLUID
 from tidemmps.scene.build import build_simulation
 
 SPACING = 0.01  # [m]
@@ -25,7 +25,7 @@ def solver():
         fluid=[{"kind": "box", "x_min": 0.0, "x_max": 0.1, "z_min": 0.0, "z_max": 0.08}],
         wall=[{"kind": "polyline", "points": [[0.0, 0.15], [0.0, 0.0], [0.2, 0.0], [0.2, 0.15]]}],
     )
-    return build_simulation(scene).fluid
+    return build_simulation(scene).stage("fluid")
 
 
 @pytest.fixture(scope="module")

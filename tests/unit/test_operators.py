@@ -1,4 +1,4 @@
-"""MPS operators on the initial lattice of real scenes: n0 and λ against physics.md §1.1, number density, the
+"""MPS operators on the initial lattice of real scenes: n0 and λ against docs/physics.md §1.1, number density, the
 PPE Laplacian (exact for quadratic fields in the interior), the pressure gradient (KO96 exact for linear fields)."""
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ from tolerances import HOST_KERNEL_REL, LATTICE_EXACT_REL, PHYSICS_TABLE_ABS
 from tidemmps.mps import kernels_explicit as E
 from tidemmps.mps import kernels_ppe as P
 from tidemmps.mps.lattice_constants import lattice_constants
-from tidemmps.mps.operators import DUMMY, EXCLUDED, FLUID, SURFACE, UNKNOWN
+from tidemmps.contract.kinds import DUMMY, FLUID
+from tidemmps.mps.operators import EXCLUDED, SURFACE, UNKNOWN
 from tidemmps.scene.build import build_simulation
 
 SPACING = 0.01  # [m]
@@ -57,7 +58,7 @@ class Prepared:
     """A solver whose PPE is assembled on the initial lattice, with host copies of its state and system."""
 
     def __init__(self, scene):
-        self.solver = build_simulation(scene).fluid
+        self.solver = build_simulation(scene).stage("fluid")
         s = self.solver
         self.x0 = s.state.x.to_numpy().copy()
         s.prepare_pressure_system(DT)
@@ -135,7 +136,7 @@ def test_number_density_equals_the_host_sum_for_every_particle(ko96_box):
 def dam_break_lattice():
     """The coarse dam break's initial lattice with n* and flags computed on it (no predictor step)."""
     scene = load_named_scene("dam_break", ["mps.particle_spacing=0.0073"])
-    s = build_simulation(scene).fluid
+    s = build_simulation(scene).stage("fluid")
     P.compute_number_density(s.state, s.neighbors, s.fields)
     return scene, s.state.x.to_numpy(), s.state.kind.to_numpy(), s.fields.number_density.to_numpy(), \
         s.fields.flag.to_numpy(), s.const_n
@@ -171,7 +172,7 @@ def test_full_rows_are_the_interior(ko96_box):
     """Guard: only the outermost fluid ring sees a dummy (at exactly 3 l0 < r_e,l); all other rows are full."""
     rows = full_laplacian_rows(ko96_box)
     assert len(rows) == (round(BOX / SPACING) - 2) ** 2
-    row_count = ko96_box.solver.fields.row_count.to_numpy()
+    row_count = ko96_box.solver.fields.system.row_count.to_numpy()
     assert np.all(row_count[rows] == ko96_box.solver.const_l.neighbours)
 
 
@@ -222,7 +223,7 @@ def run_correction(b: Prepared, p: np.ndarray, x: np.ndarray | None = None) -> n
 
 
 def host_velocity_change(b: Prepared, p: np.ndarray, cmps: bool, x: np.ndarray | None = None) -> np.ndarray:
-    """−Δt/ρ ⟨∇p⟩_i for fluid particles by physics.md §1.2 (KO96 with p̂) or §2.1 (CMPS), on the host, with
+    """−Δt/ρ ⟨∇p⟩_i for fluid particles by docs/physics.md §1.2 (KO96 with p̂) or §2.1 (CMPS), on the host, with
     the gradient correction of §2.5 (M⁻¹ for the d/n0 normalisation) where the scene asks for it."""
     cn = b.solver.const_n
     x = b.x if x is None else x
@@ -311,7 +312,7 @@ STRAIN = np.array([[1.06, 0.04], [0.0, 0.97]])  # an affine map of the whole box
 
 
 def test_corrected_gradient_of_a_linear_field_is_exact_on_strained_particles(ko96_box):
-    """Khayyer & Gotoh (2011), physics.md §2.5. Mapping every particle by one affine map keeps each neighbourhood
+    """Khayyer & Gotoh (2011), docs/physics.md §2.5. Mapping every particle by one affine map keeps each neighbourhood
     point-symmetric (so the p̂ term Σ r w / r² still vanishes) but makes it anisotropic: the plain d/n0
     normalisation then errs for a linear field, and M⁻¹ with M = Σ w r⊗r / r² is exact."""
     b = ko96_box
@@ -339,7 +340,7 @@ def cmps_box() -> Prepared:
 
 
 def test_cmps_gradient_of_a_linear_field_vanishes_in_the_interior(cmps_box):
-    """Khayyer & Gotoh's pair term (p_i + p_j) − (p̂_i + p̂_j) (physics.md §2.1) with p̂ the neighbourhood minimum:
+    """Khayyer & Gotoh's pair term (p_i + p_j) − (p̂_i + p̂_j) (docs/physics.md §2.1) with p̂ the neighbourhood minimum:
     for linear p, p − p̂ is the same constant M at every particle whose neighbours all have full discs, so the
     antisymmetric sum of 2M r_ij w / r² vanishes on the lattice — CMPS is *not* exact for a linear pressure.
     This pins that property; particles within 2 r_e,n of the walls (where p̂ of a WALL misses its dummies) do move.
@@ -363,12 +364,12 @@ DIVERGENCE = (0.6, 0.3)  # [1/s] u = (a (x − x_c), b (z − z_c)): ∇·u = a 
 
 
 def test_mixed_source_is_the_velocity_divergence_plus_the_weighted_density_deviation():
-    """physics.md §2.7 with n* in the density term: b_i = ρ/Δt [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i],
+    """docs/physics.md §2.7 with n* in the density term: b_i = ρ/Δt [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i],
     the divergence by the MPS operator (d/n0) Σ (u_j − u_i)·r_ij w / r² at r*, u*; exact in the interior for a
     linear field on the (very slightly strained) lattice."""
     gamma = 0.03
     scene = enclosed_box_scene("ko96", 'mps.source="mixed"', f"mps.density_weight={gamma}")
-    solver = build_simulation(scene).fluid
+    solver = build_simulation(scene).stage("fluid")
     x = solver.state.x.to_numpy()
     kind = solver.state.kind.to_numpy()
     v = np.zeros_like(x)
@@ -406,7 +407,7 @@ def host_number_density(x: np.ndarray, re: float) -> np.ndarray:
 
 
 def host_density_rate(x: np.ndarray, v: np.ndarray, re: float) -> np.ndarray:
-    """physics.md §2.2: Dn/Dt_i = −Σ_j (r_e/r_ij³) r_ij·u_ij."""
+    """docs/physics.md §2.2: Dn/Dt_i = −Σ_j (r_e/r_ij³) r_ij·u_ij."""
     i, j, d = pairs_within(x, re)
     rate = np.zeros(len(x))
     np.add.at(rate, i, -re / d**3 * np.einsum("ij,ij->i", x[j] - x[i], v[j] - v[i]))
@@ -414,10 +415,10 @@ def host_density_rate(x: np.ndarray, v: np.ndarray, re: float) -> np.ndarray:
 
 
 def test_hs_ecs_source_is_the_time_derivative_of_n_plus_the_compensating_terms():
-    """b_i = ρ/(n0 Δt) [D*_i + |εᵏ_i| Dᵏ_i + |Dᵏ_i| εᵏ_i] (physics.md §2.2, §2.4), D at r*, u* and at the start of
+    """b_i = ρ/(n0 Δt) [D*_i + |εᵏ_i| Dᵏ_i + |Dᵏ_i| εᵏ_i] (docs/physics.md §2.2, §2.4), D at r*, u* and at the start of
     the step; and the kernel's Dn/Dt is the time derivative of the number density (a central difference)."""
     scene = enclosed_box_scene("ko96", 'mps.source="hs_ecs"')
-    solver = build_simulation(scene).fluid
+    solver = build_simulation(scene).stage("fluid")
     x = solver.state.x.to_numpy()
     fluid = solver.state.kind.to_numpy() == FLUID
     rng = np.random.default_rng(SEED)

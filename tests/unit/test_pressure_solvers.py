@@ -34,8 +34,8 @@ class System:
         sim = build_simulation(load_named_scene("dam_break", COARSE))
         for _ in range(WARMUP_STEPS):
             sim.step()
-        self.solver = sim.fluid
-        self.dt = sim.clock.dt(sim.max_speed)
+        self.solver = sim.stage("fluid")
+        self.dt = sim.clock.dt(sim.stages)
         self.unknowns = self.solver.prepare_pressure_system(self.dt)
         self.A, self.b = self.solver.assembled_system()
         self.direct = spla.spsolve(self.A.tocsc(), self.b)
@@ -45,7 +45,7 @@ class System:
         """Solve from a zero start into the pressure field; return (result, solution)."""
         p = self.solver.state.p
         p.fill(0.0)
-        result = solver.solve(self.solver.fields, p)
+        result = solver.solve(self.solver.fields.system, p)
         return result, p.to_numpy().astype(np.float64)
 
     def relative_residual(self, x: np.ndarray) -> float:
@@ -80,17 +80,14 @@ def test_matrix_is_positive_definite_and_identity_off_the_unknowns(system):
     assert lowest > 0
 
 
-class ParallelConjugateGradient(ConjugateGradient):
-    """The GPU path (one launch of parallel loops per iteration), run on the CPU so that it stays tested."""
-
-    def solve(self, fields, x):
-        return self._solve_parallel(fields, x)
+SSOR_RELAXATION = 1.6  # the scene default
 
 
 @pytest.mark.parametrize("make", [
-    lambda: ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=10_000),
-    lambda: ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=10_000, preconditioner="ssor"),
-    lambda: ParallelConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=10_000),
+    lambda: ConjugateGradient(CG_TOLERANCE, 10_000, "jacobi", SSOR_RELAXATION),
+    lambda: ConjugateGradient(CG_TOLERANCE, 10_000, "ssor", SSOR_RELAXATION),
+    # the GPU path (one launch of parallel loops per iteration), run on the CPU so that it stays tested
+    lambda: ConjugateGradient(CG_TOLERANCE, 10_000, "jacobi", SSOR_RELAXATION, parallel=True),
 ], ids=["jacobi-serial", "ssor-serial", "jacobi-parallel"])
 def test_conjugate_gradient_equals_a_direct_solve(system, make):
     result, x = system.solve_in_kernel(make())
@@ -102,7 +99,7 @@ def test_conjugate_gradient_equals_a_direct_solve(system, make):
 
 
 def test_jacobi_reaches_its_tolerance_within_the_error_it_allows(system):
-    result, x = system.solve_in_kernel(Jacobi(tolerance=JACOBI_TOLERANCE, max_iterations=GENEROUS_ITERATIONS))
+    result, x = system.solve_in_kernel(Jacobi(JACOBI_TOLERANCE, GENEROUS_ITERATIONS, relaxation=1.0))
     assert result.residual <= JACOBI_TOLERANCE
     residual = system.b - system.A @ x
     assert np.linalg.norm(residual) / np.linalg.norm(system.b) == pytest.approx(
@@ -116,9 +113,9 @@ def test_jacobi_reaches_its_tolerance_within_the_error_it_allows(system):
 
 
 @pytest.mark.parametrize("make", [
-    lambda: ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=3),
-    lambda: ConjugateGradient(tolerance=CG_TOLERANCE, max_iterations=3, preconditioner="ssor"),
-    lambda: Jacobi(tolerance=JACOBI_TOLERANCE, max_iterations=3),
+    lambda: ConjugateGradient(CG_TOLERANCE, 3, "jacobi", SSOR_RELAXATION),
+    lambda: ConjugateGradient(CG_TOLERANCE, 3, "ssor", SSOR_RELAXATION),
+    lambda: Jacobi(JACOBI_TOLERANCE, 3, relaxation=1.0),
 ], ids=["cg", "cg-ssor", "jacobi"])
 def test_running_out_of_iterations_raises(system, make):
     solver = make()

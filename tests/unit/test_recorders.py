@@ -1,5 +1,5 @@
 """Recorders on synthetic data: HDF5 layout and crash safety, rerun file contents, live fallback, colour map,
-memory and progress recorders, fan-out. No Taichi, no simulation."""
+memory recorder, the progress callback, fan-out, the HDF5 reader. No Taichi, no simulation."""
 
 from __future__ import annotations
 
@@ -19,20 +19,11 @@ import h5py
 import numpy as np
 import pytest
 
-from tidemmps.recorders import (
-    DUMMY,
-    FLUID,
-    WALL,
-    MemoryRecorder,
-    ProbeSpec,
-    ProgressRecorder,
-    Recorder,
-    RecorderSet,
-    RunInfo,
-    Snapshot,
-    StepStats,
-    open_recorders,
-)
+from tidemmps.contract.frames import ParticleFrame, Snapshot, StepStats
+from tidemmps.contract.kinds import DUMMY, FLUID, WALL
+from tidemmps.contract.recorder import Recorder
+from tidemmps.contract.run_info import ProbeSpec, RunInfo, StatisticSpec
+from tidemmps.recorders import MemoryRecorder, RecorderSet, RunFile, open_recorders
 from tidemmps.recorders.colors import (
     INVALID_COLOR,
     SEQUENTIAL_ANCHORS,
@@ -40,8 +31,10 @@ from tidemmps.recorders.colors import (
     relative_luminance,
     sample_colormap,
 )
-from tidemmps.recorders.hdf5 import FORMAT, SOLVER_BLOCK_STEPS, SOLVER_DATASETS, HDF5Recorder
-from tidemmps.recorders.rerun import SOLVER_SERIES, RerunRecorder
+from tidemmps.recorders.hdf5 import FORMAT, HDF5Recorder, solver_datasets
+from tidemmps.recorders.rerun import RerunRecorder, solver_series
+from tidemmps.errors import SceneError
+from tidemmps.simulation import ProgressReport
 
 LIVE_FALLBACK_MAX_S = 1.0  # the brief: a live recorder with no viewer must not block for seconds
 # Rounding each channel to 8 bits can lower Y between colours that are nearly equal; about 4e-4 is seen.
@@ -53,6 +46,8 @@ PROBES = (
     ProbeSpec("u_gate", "velocity", "m/s", ("u", "w")),
     ProbeSpec("level", "water_level", "m", ("value",)),
 )
+STATISTICS = (StatisticSpec("ppe_iterations", "1", integer=True), StatisticSpec("ppe_residual", "1"),
+              StatisticSpec("max_speed", "m/s"), StatisticSpec("particle_count", "1", integer=True))
 
 
 def make_info(store_particles: bool = True) -> RunInfo:
@@ -69,7 +64,7 @@ def make_info(store_particles: bool = True) -> RunInfo:
         app_id="tidemmps", run_name="synthetic_column", scene_text='schema_version = 1\nname = "column"\n',
         package_version="0.1.0", git_commit="0123abc", particle_kind=kind, initial_position=position,
         particle_spacing=dx, domain=(-0.2, 0.6, -0.3, 0.6), pressure_color_max=DENSITY * GRAVITY * 0.4,
-        probes=PROBES, store_particles=store_particles)
+        probes=PROBES, store_particles=store_particles, statistics=STATISTICS)
 
 
 def make_snapshot(info: RunInfo, frame: int) -> Snapshot:
@@ -82,7 +77,8 @@ def make_snapshot(info: RunInfo, frame: int) -> Snapshot:
     pressure = np.where(fluid, DENSITY * GRAVITY * (height - position[:, 1]), 0.0)
     velocity = np.zeros_like(position)
     velocity[fluid, 1] = -0.2
-    return Snapshot(step=10 * frame, time=t, position=position, velocity=velocity, pressure=pressure, probes={
+    particles = ParticleFrame(position, velocity, pressure, info.particle_kind)
+    return Snapshot(step=10 * frame, time=t, particles=particles, probes={
         "p_bottom": np.array([DENSITY * GRAVITY * height]),
         "u_gate": np.array([0.1 * frame, -0.2]),
         "level": np.array([height]),
@@ -90,16 +86,17 @@ def make_snapshot(info: RunInfo, frame: int) -> Snapshot:
 
 
 def make_steps(count: int) -> list[StepStats]:
-    return [StepStats(step=k + 1, time=0.005 * (k + 1), dt=0.005, ppe_iterations=30 + k % 5,
-                      ppe_residual=1e-9 * (1 + k % 3), max_speed=0.2, particle_count=22) for k in range(count)]
+    return [StepStats(step=k + 1, time=0.005 * (k + 1), dt=0.005, values={
+        "ppe_iterations": 30 + k % 5, "ppe_residual": 1e-9 * (1 + k % 3), "max_speed": 0.2, "particle_count": 22})
+        for k in range(count)]
 
 
 def drive(recorder: Recorder, info: RunInfo, frames: int, steps_per_frame: int = 10) -> None:
+    """Open, then per frame the statistics of its steps (in one block, as the loop hands them over) and the frame."""
     recorder.open(info)
     steps = make_steps(frames * steps_per_frame)
     for frame in range(frames):
-        for stats in steps[frame * steps_per_frame:(frame + 1) * steps_per_frame]:
-            recorder.record_step(stats)
+        recorder.record_steps(steps[frame * steps_per_frame:(frame + 1) * steps_per_frame])
         recorder.record_frame(make_snapshot(info, frame))
 
 
@@ -116,7 +113,6 @@ def test_hdf5_layout_round_trip(tmp_path):
     path = tmp_path / "run.h5"
     recorder = HDF5Recorder(path)
     frames, steps_per_frame = 5, 90
-    assert frames * steps_per_frame > 2 * SOLVER_BLOCK_STEPS  # whole blocks and a buffered tail
     drive(recorder, info, frames, steps_per_frame)
     recorder.close("completed")
 
@@ -141,8 +137,8 @@ def test_hdf5_layout_round_trip(tmp_path):
         assert f["particles/velocity"].shape == (frames, n, 2) and f["particles/velocity"].attrs["units"] == "m/s"
         assert f["particles/pressure"].shape == (frames, n) and f["particles/pressure"].attrs["units"] == "Pa"
         last = make_snapshot(info, frames - 1)
-        np.testing.assert_array_equal(f["particles/position"][-1], last.position)
-        np.testing.assert_array_equal(f["particles/pressure"][-1], last.pressure)
+        np.testing.assert_array_equal(f["particles/position"][-1], last.particles.position)
+        np.testing.assert_array_equal(f["particles/pressure"][-1], last.particles.pressure)
         np.testing.assert_array_equal(f["particles/kind"][:], info.particle_kind)
         assert f["particles/kind"].attrs["legend"] == "0=fluid,1=wall,2=dummy"
         np.testing.assert_array_equal(f["particles/initial_position"][:], info.initial_position)
@@ -155,9 +151,11 @@ def test_hdf5_layout_round_trip(tmp_path):
             np.testing.assert_array_equal(group["time"][:], f["time"][:])
         np.testing.assert_array_equal(f["probes/u_gate/value"][-1], last.probes["u_gate"])
 
-        assert set(f["solver"]) == set(SOLVER_DATASETS)
-        for name in SOLVER_DATASETS:
+        names = {spec.name for spec in solver_datasets(info)}
+        assert set(f["solver"]) == names == {"step", "time", "dt", *(spec.name for spec in STATISTICS)}
+        for name in names:
             assert f["solver"][name].shape == (frames * steps_per_frame,)
+        assert f["solver/ppe_iterations"].dtype == np.int64 and f["solver/ppe_residual"].dtype == np.float64
         np.testing.assert_array_equal(f["solver/step"][:], np.arange(1, frames * steps_per_frame + 1))
         assert f["solver/dt"].attrs["units"] == "s" and f["solver/max_speed"].attrs["units"] == "m/s"
 
@@ -167,7 +165,7 @@ def test_hdf5_failed_run_leaves_readable_file_with_status(tmp_path):
     path = tmp_path / "run.h5"
     recorder = HDF5Recorder(path)
     drive(recorder, info, frames=2, steps_per_frame=7)
-    recorder.record_step(make_steps(15)[-1])  # a step after the last frame, still buffered
+    recorder.record_steps(make_steps(15)[-1:])  # a step after the last frame
     recorder.close("failed: NaN")
     recorder.close("completed")  # second close is a no-op
 
@@ -214,7 +212,9 @@ def test_hdf5_rejects_snapshot_of_wrong_size(tmp_path):
     recorder = HDF5Recorder(tmp_path / "run.h5")
     recorder.open(info)
     snap = make_snapshot(info, 0)
-    bad = Snapshot(snap.step, snap.time, snap.position[:-1], snap.velocity, snap.pressure, snap.probes)
+    p = snap.particles
+    bad = Snapshot(snap.step, snap.time, ParticleFrame(p.position[:-1], p.velocity, p.pressure, p.kind),
+                   probes=snap.probes)
     with pytest.raises(ValueError, match="position"):
         recorder.record_frame(bad)
     recorder.close("failed: bad snapshot")
@@ -254,7 +254,7 @@ def test_rerun_file_has_entities_timelines_and_blueprint(tmp_path):
     schema = reader.store().schema()
     paths = set(schema.entity_paths())
     expected = {"/world", "/world/domain", "/world/fluid", "/world/walls",
-                *(f"/probes/{p.name}" for p in PROBES), *(f"/solver/{name}" for name in SOLVER_SERIES)}
+                *(f"/probes/{p.name}" for p in PROBES), *(f"/solver/{name}" for name in solver_series(info))}
     assert expected <= paths
     assert {c.name for c in schema.index_columns()} == {"step", "sim_time"}  # no log_time: reproducible files
 
@@ -278,7 +278,7 @@ def test_rerun_file_has_entities_timelines_and_blueprint(tmp_path):
         cells = batch.column(batch.schema.get_field_index("Points2D:positions"))
         for step, cell in zip(steps, cells):
             positions = cell.values.flatten().to_numpy().reshape(-1, 2)
-            expected_positions = make_snapshot(info, step // 10).position[fluid].astype(np.float32)
+            expected_positions = make_snapshot(info, step // 10).particles.position[fluid].astype(np.float32)
             np.testing.assert_array_equal(positions, expected_positions)
             seen_steps.append(step)
     assert sorted(seen_steps) == [0, 10, 20]
@@ -349,14 +349,28 @@ class FakeClock:
         return self.now
 
 
+class FakeSimulation:
+    """What a progress callback reads from the loop: the time and the last step's statistics."""
+
+    time = 0.0
+    last_step = None
+
+
+def report_steps(progress: ProgressReport, steps, clock=None) -> None:
+    sim = FakeSimulation()
+    progress.start(sim)
+    for stats in steps:
+        if clock is not None:
+            clock.now += 0.25
+        sim.time, sim.last_step = stats.time, stats
+        progress(sim)
+    progress.finish("completed")
+
+
 def test_progress_plain_lines_are_throttled_to_five_seconds():
     clock, stream = FakeClock(), io.StringIO()
-    progress = ProgressRecorder(stop_time=0.4, stream=stream, interactive=False, clock=clock)
-    progress.open(make_info())
-    for stats in make_steps(60):  # 0.25 s of wall time and 0.005 s of simulated time per step
-        clock.now += 0.25
-        progress.record_step(stats)
-    progress.close("completed")
+    progress = ProgressReport(stop_time=0.4, stream=stream, interactive=False, clock=clock)
+    report_steps(progress, make_steps(60), clock)  # 0.25 s of wall time and 0.005 s of simulated time per step
     assert stream.getvalue().splitlines() == [
         "t=0.100/0.400 s  step 20  4 steps/s  ETA 0:00:15",
         "t=0.200/0.400 s  step 40  4 steps/s  ETA 0:00:10",
@@ -367,11 +381,7 @@ def test_progress_plain_lines_are_throttled_to_five_seconds():
 
 def test_progress_bar_on_terminal():
     stream = io.StringIO()
-    progress = ProgressRecorder(stop_time=0.2, stream=stream, interactive=True)
-    progress.open(make_info())
-    for stats in make_steps(40):
-        progress.record_step(stats)
-    progress.close("completed")
+    report_steps(ProgressReport(stop_time=0.2, stream=stream, interactive=True), make_steps(40))
     assert "t=0.200/0.200 s" in stream.getvalue()
 
 
@@ -402,21 +412,39 @@ def test_recorder_set_context_manager_reports_failure():
 
 def test_open_recorders_writes_both_files(tmp_path):
     info = make_info()
-    recorders = open_recorders(tmp_path / "out", info, progress=False)
-    assert [type(r).__name__ for r in recorders] == ["HDF5Recorder", "RerunRecorder"]
-    with RecorderSet(recorders) as fan_out:
-        fan_out.record_step(make_steps(1)[0])
+    with open_recorders(tmp_path / "out", info) as fan_out:
+        assert [type(r).__name__ for r in fan_out.recorders] == ["HDF5Recorder", "RerunRecorder"]
+        fan_out.record_steps(make_steps(1))
         fan_out.record_frame(make_snapshot(info, 0))
     with h5py.File(tmp_path / "out" / "run.h5", "r") as f:
         assert f.attrs["status"] == "completed"
     assert (tmp_path / "out" / "run.rrd").stat().st_size > 0
-    with pytest.raises(ValueError, match="stop_time"):
-        open_recorders(tmp_path / "other", info, progress=True)
+
+
+def test_run_file_reads_back_what_the_hdf5_recorder_wrote(tmp_path):
+    info = make_info()
+    recorder = HDF5Recorder(tmp_path / "run.h5")
+    drive(recorder, info, frames=3)
+    recorder.close("completed")
+    with RunFile(tmp_path) as run:  # a run folder
+        assert run.status == "completed" and run.scene_text == info.scene_text
+        np.testing.assert_array_equal(run.time, [0.0, 0.05, 0.1])
+        t, value = run.probe("u_gate")
+        np.testing.assert_array_equal(t, run.time)
+        np.testing.assert_array_equal(value[-1], make_snapshot(info, 2).probes["u_gate"])
+        assert run.probe_units("u_gate") == "m/s" and set(run.probe_names) == {p.name for p in PROBES}
+        np.testing.assert_array_equal(run.solver("step"), np.arange(1, 31))
+        np.testing.assert_array_equal(run.fluid_positions(-1),
+                                      make_snapshot(info, 2).particles.position[info.particle_kind == FLUID])
+    with pytest.raises(SceneError, match=r"run.h5: /probes/nope/time: cannot read"):
+        RunFile(tmp_path / "run.h5").probe("nope")
+    with pytest.raises(SceneError, match="file not found"):
+        RunFile(tmp_path / "missing")
 
 
 def test_probe_spec_validation():
     with pytest.raises(ValueError, match="kind"):
-        ProbeSpec("p", "temperature", "K", ("value",))
+        ProbeSpec("p", "", "K", ("value",))
     with pytest.raises(ValueError, match="name"):
         ProbeSpec("a/b", "pressure", "Pa", ("value",))
     with pytest.raises(ValueError, match="units"):

@@ -1,5 +1,5 @@
 """``tidemmps validate``: the shift scan on a synthetic record with a known delay, the shipped Martin & Moyce
-numbers against the shared data files, and the command end to end on a short recorded dam break (and bad input)."""
+numbers against the reference data files (tests/data), and the command end to end on a short recorded dam break (and bad input)."""
 
 import csv
 import json
@@ -13,7 +13,7 @@ import pytest
 from tests.unit.test_cli_and_recordings import tidemmps
 from tidemmps.diagnostics import martin_moyce
 from tidemmps.diagnostics.validation import best_shift, read_reference, shift_scan
-from tidemmps.validate import SHIFTS_T
+from tidemmps.commands.validate import SHIFTS_T
 
 L, G = 0.146, 9.81
 T_PER_S, TAU_PER_S = math.sqrt(2 * G / L), math.sqrt(G / L)
@@ -48,9 +48,9 @@ def test_best_shift_balances_the_two_errors_against_their_bounds():
     assert best_shift(scan, 0.10, 0.08)["shift_T"] == 0.1  # worst ratios 2.0, 1.2, 1.9
 
 
-def test_shipped_numbers_equal_the_shared_data(shared_data):
-    _, front = read_reference(shared_data / "martin_moyce_1952_n2_2_front_table.csv")
-    _, height = read_reference(shared_data / "martin_moyce_1952_n2_2_height_table.csv")
+def test_shipped_numbers_equal_the_reference_data(reference_data):
+    _, front = read_reference(reference_data / "martin_moyce_1952_n2_2_front_table.csv")
+    _, height = read_reference(reference_data / "martin_moyce_1952_n2_2_height_table.csv")
     np.testing.assert_array_equal(martin_moyce.FRONT, front)
     np.testing.assert_array_equal(martin_moyce.HEIGHT, height)
 

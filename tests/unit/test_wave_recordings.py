@@ -26,7 +26,7 @@ def test_wave_run_builds_no_particles(solitary_dir):
     summary = json.loads((solitary_dir / "run.json").read_text())
     assert summary["status"] == "completed"
     assert summary["particle_counts"] == {"wave_cells": 500}
-    assert summary["ppe_iterations_max"] == 0
+    assert "ppe_iterations_max" not in summary  # no pressure equation was built
 
 
 def test_hdf5_holds_the_wave_profile_with_units(solitary_dir):

@@ -9,6 +9,6 @@
 - ``solver``      ``BoussinesqSolver.step()``: continuity explicit and conservative, momentum with the dispersive
                   terms implicit, nonlinear terms by predictor–corrector
 
-Equations and scheme: ``../shared/docs/physics.md`` §8, summarised with the choices made here in
+Equations and scheme: ``docs/physics.md`` §8, with the choices made here and their measurements in
 ``docs/boussinesq.md``. A Boussinesq-only scene builds no particle field.
 """

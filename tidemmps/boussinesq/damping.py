@@ -1,4 +1,4 @@
-"""Wave damping: sponge layers at the ends (physics.md §8.5) and breaking (Kennedy et al. 2000, §8.6).
+"""Wave damping: sponge layers at the ends (docs/physics.md §8.5) and breaking (Kennedy et al. 2000, §8.6).
 
 Sponge: ε(x) = ε₀ ω (exp((d/L_s)²) − 1) / (e − 1) in the momentum equation, d the distance into a sponge of
 width L_s; applied implicitly (on the diagonal of the momentum matrix), so any ε is stable.

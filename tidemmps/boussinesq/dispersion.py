@@ -1,7 +1,7 @@
 """Linear dispersion of the modified Boussinesq equations (Madsen & Sørensen 1992) and of Airy waves.
 
 Flat bed, small amplitude: ω² = g h k² (1 + β (kh)²) / (1 + (β + 1/3) (kh)²); with β = 1/15 this is the [2/2]
-Padé approximant of Airy's ω² = g k tanh(kh) (physics.md §8.2). ω(k) increases monotonically for β ≥ 0, so
+Padé approximant of Airy's ω² = g k tanh(kh) (docs/physics.md §8.2). ω(k) increases monotonically for β ≥ 0, so
 every frequency has one wavenumber.
 """
 

@@ -1,4 +1,4 @@
-"""Wave makers: the internal Gaussian mass source of docs/physics/boussinesq.md §4, and the solitary-wave initial condition.
+"""Wave makers: the internal Gaussian mass source of docs/physics.md §8.4, and the solitary-wave initial condition.
 
 A source adds S(x, t) = G(x) s(t) to the continuity equation, G(x) = exp(−β_s (x − x_s)²). For a model whose
 continuity equation is η_t + P_x = S, a component s(t) = D sin(ωt) radiates a wave of amplitude

@@ -1,4 +1,4 @@
-"""The 1-D modified Boussinesq solver (docs/physics/boussinesq.md §3) as a simulation stage: fixed-Δt steps of the
+"""The 1-D modified Boussinesq solver (docs/physics.md §8.3) as a simulation stage: fixed-Δt steps of the
 staggered implicit scheme.
 
 State: η at the cells at time tⁿ, P at the faces at t^{n+1/2}. One ``step()``:

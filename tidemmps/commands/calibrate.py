@@ -1,5 +1,5 @@
 """``tidemmps calibrate SCENE``: the still-water buoyancy of the scene's blocks in both coupling modes, and the α_b
-that would restore it (docs/physics/coupling.md §5, "what the paper did").
+that would restore it (docs/physics.md §7.1, "what the paper did").
 
 Every block is held fixed, the scene runs for ``duration`` seconds (water only moves as it settles), and the band
 pressure forces of the second half are averaged. The reference is ρ g A_sub, A_sub the block outline below the

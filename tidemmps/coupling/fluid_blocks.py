@@ -1,4 +1,4 @@
-"""Water ↔ blocks, the indirect coupling of Gotoh et al. (2008) (docs/physics/coupling.md), and the consistent variant.
+"""Water ↔ blocks, the indirect coupling of Gotoh et al. (2008) (docs/physics.md §7), and the consistent variant.
 
 Water particles never see block particles in the MPS sums. Instead, every MPS step:
 

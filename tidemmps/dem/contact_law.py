@@ -1,4 +1,4 @@
-"""The spring–dashpot contact law of the blocks (docs/physics/dem.md §3) and its stability bound, on the host.
+"""The spring–dashpot contact law of the blocks (docs/physics.md §6.3) and its stability bound, on the host.
 
 Constants scale with the mass m of the particle in contact and a *fixed* reference step Δt_ref (the paper's
 "Tanaka et al. 2007" formulas as reconstructed, option B):

@@ -4,7 +4,7 @@ Contact forces are gathered per block particle: particle k evaluates every conta
 on *itself* to its block. A pair of block particles is therefore evaluated from both sides; with the contact
 point at the midpoint of the two centres, the normal n_lk = −n_kl, the tangent t_lk = −t_kl and the relative
 velocity v_lk = −v_kl are exact negations in floating point, both sides hold the same spring history, and the two
-forces are exactly opposite (action = reaction) without any write to the partner. Physics: docs/physics/dem.md.
+forces are exactly opposite (action = reaction) without any write to the partner. Physics: docs/physics.md §5.3, §6.
 """
 
 import taichi as ti
@@ -50,7 +50,7 @@ def gather_candidates(f: ti.template(), cells: ti.template()) -> ti.i32:
 @ti.func
 def resolve_contact(f, c, cur: ti.i32, k: ti.i32, slot: ti.i32, partner: ti.i32, n, overlap: float, reach: float,
                     point, v_rel, mass: float, dt: float) -> ti.i32:
-    """Spring–dashpot force of one contact of particle k (docs/physics/dem.md §2); returns the next free slot.
+    """Spring–dashpot force of one contact of particle k (docs/physics.md §6.2); returns the next free slot.
 
     ``n``: unit normal from k towards its partner; ``overlap`` [m] out of ``reach`` (d0 for a particle pair,
     d0/2 against a wall: at overlap = reach the centres meet or the centre reaches the wall line);

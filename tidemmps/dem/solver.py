@@ -1,4 +1,4 @@
-"""Rigid blocks under spring–dashpot contacts, sub-stepped, as a simulation stage (docs/physics/dem.md):
+"""Rigid blocks under spring–dashpot contacts, sub-stepped, as a simulation stage (docs/physics.md §5–6):
 
     advance(Δt):  make sure the candidate lists are valid for the whole step
                   repeat substeps times (Δt_DEM = Δt / substeps):

@@ -2,7 +2,7 @@
 
 J. C. Martin and W. J. Moyce (1952), "An experimental study of the collapse of liquid columns on a rigid horizontal
 plane", Phil. Trans. R. Soc. Lond. A 244, 312-324: Table 2 (surge front) and Table 6 (residual column height), the
-column a = 2.25 in wide and 2a high. The same numbers are in ``../shared/data/martin_moyce_1952_n2_2_*_table.csv``
+column a = 2.25 in wide and 2a high. The same numbers are in ``tests/data/martin_moyce_1952_n2_2_*_table.csv``
 (``tests/unit/test_validate.py`` checks that they agree); they ship here so that ``tidemmps validate`` works
 from an installed package.
 

@@ -1,4 +1,4 @@
-"""Comparison of probe records with reference data sets (``../shared/data/*.csv``).
+"""Comparison of probe records with reference data sets (``tests/data/*.csv``).
 
 Reference files start with ``#`` lines (source, setup), then a header row with units, then numbers.
 """

@@ -1,4 +1,4 @@
-"""Rigid blocks as particle clusters, on the host (physics.md §5.2): lattice filling, mass properties, placement.
+"""Rigid blocks as particle clusters, on the host (docs/physics.md §5.2): lattice filling, mass properties, placement.
 
 A block's particles sit on a square lattice of spacing d0 in the block's own frame; ``offsets`` are the body-frame
 vectors q⁰_k from the mass centroid. Per unit width, every particle carries m_k = ρ_blk d0², so

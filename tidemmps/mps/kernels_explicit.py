@@ -3,7 +3,7 @@ health and displacement reductions.
 
 Every kernel gathers over the neighbour list (the operators of ``operators.py``) and writes only particle i's
 entry of a scratch field, then applies it in a second loop, so no thread reads a value another thread is writing
-(deterministic). Physics: docs/physics/mps.md §1.3 (step), §1.6 (collision), §2.1 (CMPS), §2.5 (gradient correction).
+(deterministic). Physics: docs/physics.md §1.3 (step), §1.6 (collision), §2.1 (CMPS), §2.5 (gradient correction).
 """
 
 import taichi as ti

@@ -1,14 +1,14 @@
 """The pressure Poisson equation: number density and free-surface flags, the assembled system, the warm start.
 
 PPE row i (fluid or wall, not surface), Koshizuka & Oka (1996) with artificial compressibility α_c
-(docs/physics/mps.md §1.4), multiplied by −1 so that the matrix is symmetric positive definite:
+(docs/physics.md §1.4), multiplied by −1 so that the matrix is symmetric positive definite:
 
     Σ_j a w_ij (p_i − p_j) + (α_c ρ/Δt²) p_i = γ_r (ρ/Δt²) (n*_i − n0)/n0,      a = 2d/(λ n0_l)
 
-or, with the mixed source of Tanaka & Masunaga (2010) (docs/physics/mps.md §2.7, n* in place of nᵏ), right-hand
+or, with the mixed source of Tanaka & Masunaga (2010) (docs/physics.md §2.7, n* in place of nᵏ), right-hand
 side (ρ/Δt) [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i];
 or, with the higher-order source (HS, Khayyer & Gotoh 2009) and its error compensation (ECS, Khayyer & Gotoh
-2011; docs/physics/mps.md §2.2, §2.4), right-hand side (ρ/(n0 Δt)) [D*_i + |εᵏ_i| Dᵏ_i + |Dᵏ_i| εᵏ_i], where
+2011; docs/physics.md §2.2, §2.4), right-hand side (ρ/(n0 Δt)) [D*_i + |εᵏ_i| Dᵏ_i + |Dᵏ_i| εᵏ_i], where
 D = Dn/Dt (``operators.density_rate``, at r*, u* or at the start of the step) and εᵏ = (nᵏ − n0)/n0.
 Only the chosen source's terms run.
 

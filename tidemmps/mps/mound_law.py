@@ -1,6 +1,6 @@
 """The drag law of the permeable mound on the host (no Taichi): its constant, for the solver and ``tidemmps check``."""
 
-MEAN_VELOCITY_RADIUS = 2.1  # r_a / d0 of the local mean velocity (docs/physics/mound.md)
+MEAN_VELOCITY_RADIUS = 2.1  # r_a / d0 of the local mean velocity (docs/physics.md §4.2)
 
 
 def mound_drag_coefficient(drag_coefficient: float, porosity: float, spacing: float) -> float:

@@ -1,4 +1,4 @@
-"""The pointwise MPS operators (``@ti.func``), composed by the kernels (``kernels_*.py``); docs/physics/mps.md §1–2.
+"""The pointwise MPS operators (``@ti.func``), composed by the kernels (``kernels_*.py``); docs/physics.md §1–2.
 
 Every operator is a sum over the neighbour list of particle ``i``, written as a *visit* of one neighbour ``j``
 folded over the list by :func:`fold_neighbors` (the one neighbour loop of the package). A visit has the signature
@@ -61,7 +61,7 @@ def _visit_density_rate(state: ti.template(), f: ti.template(), c, i, j, acc):
 @ti.func
 def density_rate(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """(Dn/Dt)_i = Σ_j (∂w/∂r)(r_ij) r_ij·u_ij / r_ij = −Σ_j (r_e/r_ij³) r_ij·u_ij over the neighbours within r_e of
-    the number density (docs/physics/mps.md §2.2); negative where the neighbours move apart."""
+    the number density (docs/physics.md §2.2); negative where the neighbours move apart."""
     return fold_neighbors(nb, i, _visit_density_rate, state, f, c, 0.0)
 
 
@@ -78,7 +78,7 @@ def _visit_divergence(state: ti.template(), f: ti.template(), c, i, j, acc):
 
 @ti.func
 def divergence(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
-    """⟨∇·u⟩_i = (d/n0) Σ_j (u_j − u_i)·r_ij w(r_ij, re_n) / r_ij² over all neighbours (docs/physics/mps.md §1.2)."""
+    """⟨∇·u⟩_i = (d/n0) Σ_j (u_j − u_i)·r_ij w(r_ij, re_n) / r_ij² over all neighbours (docs/physics.md §1.2)."""
     return 2.0 / c.n0_n * fold_neighbors(nb, i, _visit_divergence, state, f, c, 0.0)
 
 
@@ -91,7 +91,7 @@ def _visit_velocity_laplacian(state: ti.template(), f: ti.template(), c, i, j, a
 @ti.func
 def velocity_laplacian_sum(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """Σ_j (u_j − u_i) w(r_ij, re_l) over all neighbours: the Laplacian ⟨∇²u⟩_i is ``c.lap_coef`` = 2d/(λ n0) times
-    this (docs/physics/mps.md §1.2)."""
+    this (docs/physics.md §1.2)."""
     return fold_neighbors(nb, i, _visit_velocity_laplacian, state, f, c, ti.Vector([0.0, 0.0]))
 
 
@@ -163,6 +163,6 @@ def _visit_collision(state: ti.template(), f: ti.template(), c, i, j, acc):
 
 @ti.func
 def collision_impulse(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
-    """Δu_i of the inelastic collision model (docs/physics/mps.md §1.6): for every neighbour closer than the collision
+    """Δu_i of the inelastic collision model (docs/physics.md §1.6): for every neighbour closer than the collision
     distance that approaches, (1+e)/2 (u_ij·n) n from a fluid partner, (1+e)(u_ij·n) n from a wall (infinite mass)."""
     return fold_neighbors(nb, i, _visit_collision, state, f, c, ti.Vector([0.0, 0.0]))

@@ -1,4 +1,4 @@
-"""Permeable rubble mound (docs/physics/mound.md): quadratic drag on the water particles inside the mound polygons.
+"""Permeable rubble mound (docs/physics.md §4): quadratic drag on the water particles inside the mound polygons.
 
 Per unit mass of water, F = −K |ū| ū with K = ½ C_Dm (1 − γ_m)/γ_m / d0 and ū the local mean velocity (Shepard
 average with W(r) = (1 − r/r_a)², r_a = 2.1 d0, over the particle itself and its fluid neighbours). It is applied

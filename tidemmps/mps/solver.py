@@ -1,4 +1,4 @@
-"""The semi-implicit MPS step (Koshizuka & Oka 1996) as a simulation stage, docs/physics/mps.md §1.3:
+"""The semi-implicit MPS step (Koshizuka & Oka 1996) as a simulation stage, docs/physics.md §1.3:
 
     [nᵏ, (Dn/Dt)ᵏ for the HS + ECS source] → predict (viscosity + gravity) → body forces (mound, block drag)
     → collide → number density n*, surface flags → PPE → correct (pressure gradient) → health

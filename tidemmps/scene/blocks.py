@@ -1,6 +1,6 @@
 """Scene tables of the DEM armour blocks: ``[dem]``, ``[[block]]``, ``[[block_row]]`` and ``[[support]]``.
 
-A block is a rigid cluster of particles on a square lattice of spacing d0 (``dem.particle_spacing``), physics.md §5.
+A block is a rigid cluster of particles on a square lattice of spacing d0 (``dem.particle_spacing``), docs/physics.md §5.
 ``[[block]]`` places one block; ``[[block_row]]`` places a row (or several stacked layers) of equal blocks along a
 line, e.g. a slope or a crest; ``[[support]]`` is a fixed row of support discs (mound-top particles, §6.2).
 Angles are in degrees where the key says so (``angle_deg``), everything else SI.
@@ -21,7 +21,7 @@ WHOLE_SPACINGS_TOLERANCE = 0.01
 
 
 class DEMConfig(SceneModel):
-    """``[dem]``: the contact model of the blocks (physics.md §6) and its time stepping."""
+    """``[dem]``: the contact model of the blocks (docs/physics.md §6) and its time stepping."""
 
     particle_spacing: float = Field(
         0.0, ge=0, description="d0 [m], the lattice spacing of block particles (contact diameter); 0 = mps.particle_spacing.")

@@ -1,6 +1,6 @@
 """Scene tables of the fluid–block coupling and the permeable mound: ``[coupling]`` and ``[[mound]]``.
 
-physics.md §4 (mound drag), §7 (band pressure force, overlap drag, α_b). Water particles never see block or
+docs/physics.md §4 (mound drag), §7 (band pressure force, overlap drag, α_b). Water particles never see block or
 support particles in the MPS sums; the blocks feel the pressure of the water in a band along their faces, and
 water overlapping a block feels a drag.
 """
@@ -43,7 +43,7 @@ class CouplingConfig(SceneModel):
 
 
 class Mound(SceneModel):
-    """``[[mound]]``: a permeable rubble mound. Water particles inside it feel the quadratic drag of physics.md §4."""
+    """``[[mound]]``: a permeable rubble mound. Water particles inside it feel the quadratic drag of docs/physics.md §4."""
 
     kind: Literal["polygon"] = Field("polygon", description="Mound shape.")
     name: str = Field("", description="Optional label, used in output and messages.")

@@ -1,7 +1,7 @@
 """The loop: stages advance on one clock, callbacks run on their schedules.
 
     before the first step: the callbacks due at the start (the frame at t = 0)
-    until the stop time, a step limit or a stop request:
+    until the stop time, a step limit or a stop request, step():
         dt = min(time.dt, every stage's stable Δt)
         every stage advances from t to t + dt, in order
         t ← t + dt; the step's statistics are gathered from the stages
@@ -83,7 +83,10 @@ class Simulation:
 
     # --- one step ------------------------------------------------------------------------------------------------
     def step(self) -> StepStats:
-        """Advance every stage by one step of the clock; returns (and keeps as ``last_step``) its statistics."""
+        """Advance every stage by one step of the clock, then run the callbacks due; returns (and keeps as
+        ``last_step``) the step's statistics. The first call also runs the callbacks due at the start."""
+        if not self._started:
+            self._start()
         dt = self.clock.dt(self.stages)
         for stage in self.stages:
             stage.advance(dt, self.time)
@@ -93,7 +96,18 @@ class Simulation:
         for stage in self.stages:
             values.update(stage.statistics())
         self.last_step = StepStats(self.iteration, self.time, dt, values)
+        for schedule, callback in self.callbacks:
+            if schedule.due(self):
+                callback(self)
         return self.last_step
+
+    def _start(self) -> None:
+        self._started = True
+        for schedule, callback in self.callbacks:
+            if hasattr(callback, "start"):
+                callback.start(self)
+            if schedule.start(self):
+                callback(self)
 
     def step_view(self) -> dict[str, object]:
         view: dict[str, object] = {}
@@ -113,27 +127,19 @@ class Simulation:
 
     # --- the run -------------------------------------------------------------------------------------------------
     def run(self, stop: float | None = None, max_steps: int | None = None) -> None:
-        """Advance to ``stop`` (default the clock's), ``max_steps`` more steps or a stop request, running the
-        callbacks; exceptions propagate after the wall time is counted (the files the callbacks wrote stay as
-        they are: whoever opened them closes them)."""
+        """Step to ``stop`` (default the clock's), ``max_steps`` more steps or a stop request; exceptions propagate
+        after the wall time is counted (the files the callbacks wrote stay as they are: whoever opened them closes
+        them)."""
         stop = self.clock.stop if stop is None else stop
         self.time_tolerance = TIME_TOLERANCE_REL * max(1.0, stop)
         first = self.iteration
         start = wallclock.perf_counter()
         try:
             if not self._started:
-                self._started = True
-                for schedule, callback in self.callbacks:
-                    if hasattr(callback, "start"):
-                        callback.start(self)
-                    if schedule.start(self):
-                        callback(self)
+                self._start()
             while not (self.time >= stop - self.time_tolerance or self.stop_reason is not None
                        or (max_steps is not None and self.iteration - first >= max_steps)):
                 self.step()
-                for schedule, callback in self.callbacks:
-                    if schedule.due(self):
-                        callback(self)
         finally:
             self.wall_time += wallclock.perf_counter() - start
 
