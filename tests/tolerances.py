@@ -64,7 +64,7 @@ FLOATING_DRAFT_REL = 0.05  # issue 4: equilibrium draft within 5 % of the block 
 # still water's pressure noise, which lowers its lowest corner by (W/2) sin θ without any sinkage. The test runs
 # at l0 = 5 mm: at 1 cm the water level beside the block is defined only to about l0/2 = 12 % of H (the highest
 # particle centre gave a draft of +4.9 % of H, the mean of the column tops −6.8 %); at 5 mm the two read +1.8 %
-# and −2.5 % (docs/coupling.md).
+# and −2.5 % (docs/validation/coupling.md).
 SEEPAGE_HEAD_LOSS_REL = 0.10  # issue 4: head loss through the duct vs the drag law's integral
 # Volume from the mean number density of interior particles; the PPE keeps n within a fraction of a percent of n0.
 POROUS_VOLUME_REL = 0.01

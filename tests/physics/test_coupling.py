@@ -13,6 +13,8 @@ import pytest
 from tests import tolerances as tol
 from tests.conftest import build_scene, load_named_scene, run_in_memory
 
+pytestmark = pytest.mark.slow  # coupled runs of 0.5-2.5 s of simulated time (about 5 minutes together)
+
 L0 = 0.01
 SIZES = [(0.08, 0.04), (0.12, 0.06), (0.06, 0.04)]  # (width, height) [m]: 8 x 4, 12 x 6, 6 x 4 particles
 

@@ -13,6 +13,8 @@ from tidemmps.scene import load_scene
 from tests import tolerances as tol
 from tests.conftest import run_in_memory
 
+pytestmark = pytest.mark.slow  # the full L/40 dam break (about 45 s)
+
 L = 0.146
 
 
@@ -42,7 +44,7 @@ def test_front_position_matches_martin_moyce(record):
                    "the column height error is 2.5-7.7 % for tau <= 2.0 but 9.3-15.8 % for tau = 2.2-2.7 (the model "
                    "column drains too slowly late); unshifted 9.8 % while the front then errs by 21 %. No shift in "
                    "0-0.3 meets both in any of eight variants (L/80, dt, viscosity, mixed and HS + ECS sources, "
-                   "a longer tank; docs/mps.md, tidemmps validate)")
+                   "a longer tank; docs/validation/mps.md, tidemmps validate)")
 def test_column_height_matches_martin_moyce(record):
     assert len(record["height_tau"]) >= 10
     assert record["height_max_error"] < tol.DAM_BREAK_HEIGHT_REL, record["height_error"]

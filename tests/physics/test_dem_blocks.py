@@ -57,6 +57,7 @@ def incline_30(reference_data):
     return {float(row["mu"]): row for row in incline_rows(reference_data, 30.0)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("friction", [0.2, 0.4])
 def test_block_slides_down_the_incline_at_the_coulomb_acceleration(incline_30, friction):
     row = incline_30[friction]
@@ -68,6 +69,7 @@ def test_block_slides_down_the_incline_at_the_coulomb_acceleration(incline_30, f
     assert abs(measured - expected) / expected < tol.INCLINE_ACCELERATION_REL, (measured, expected)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("friction", [0.6, 0.8])
 def test_block_sticks_on_the_incline_when_tan_theta_is_below_mu(incline_30, friction):
     assert incline_30[friction]["state"] == "sticks"
@@ -78,6 +80,7 @@ def test_block_sticks_on_the_incline_when_tan_theta_is_below_mu(incline_30, fric
     assert drift < tol.INCLINE_STICK_DRIFT_D0 * D0, drift / D0
     assert abs(s[-1]) < D0  # the settling itself is elastic: well under one spacing
 
+@pytest.mark.slow
 
 def test_incline_result_does_not_depend_on_the_substep_count():
     results = []
@@ -108,6 +111,7 @@ def test_dropped_block_never_rebounds_faster_than_it_hits():
     assert spin < tol.SYMMETRIC_SPIN_REL  # a flat, symmetric impact gives no spin
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damping, normal_spring", [(0.1, "geometric"), (0.3, "geometric"), (0.3, "incremental")])
 def test_restitution_with_lowered_damping_matches_the_contact_law(damping, normal_spring):
     # Stiffer springs (alpha_kn = 1) keep the impact overlap small at these low dampings. The incremental normal
@@ -121,6 +125,7 @@ def test_restitution_with_lowered_damping_matches_the_contact_law(damping, norma
     assert abs(up / down - predicted) / predicted < tol.RESTITUTION_REL, (up / down, predicted)
     assert spin < tol.SYMMETRIC_SPIN_REL
 
+@pytest.mark.slow
 
 def test_stack_on_a_1_to_2_slope_does_not_creep():
     scene = load_named_scene("block_stack")
@@ -139,7 +144,7 @@ def tilted_block_scene(tilt_deg, width, height, spacing=D0):
     """A block standing on its lower-left corner on a floor, tilted counter-clockwise by ``tilt_deg``.
 
     The whole weight rests on one corner particle: with the paper's alpha_kn = 0.1 that one contact would sink by
-    a third of d0 (see docs/dem.md), so this case uses springs ten times stiffer.
+    a third of d0 (see docs/validation/dem.md), so this case uses springs ten times stiffer.
     """
     tilt = math.radians(tilt_deg)
     corner = np.array([-0.5 * width + 0.5 * spacing, -0.5 * height + 0.5 * spacing])  # lowest particle, body frame
@@ -159,6 +164,7 @@ def tipping(reference_data):
     return float(row["alpha_tip_deg"]), float(row["mu_min_to_tip_before_slide"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("margin_deg, falls", [(3.0, True), (-5.0, False)])
 def test_slender_block_topples_past_its_tipping_angle_and_returns_below_it(tipping, margin_deg, falls):
     alpha_tip, mu_needed = tipping

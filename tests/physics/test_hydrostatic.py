@@ -7,6 +7,8 @@ from tidemmps.scene import load_scene
 from tests import tolerances as tol
 from tests.conftest import run_in_memory
 
+pytestmark = pytest.mark.slow  # 1 s of still water at l0 = 5 mm, twice (about 30 s)
+
 SETTLE = 0.5  # [s] discarded start: the column compresses under gravity and rings
 
 
@@ -74,7 +76,7 @@ def test_hs_ecs_source_holds_the_still_water_level(scene_path):
     """The HS + ECS source (mps.source = "hs_ecs") is a velocity-divergence source whose compensating terms must
     hold the volume: no drift of the level, still water, and no escapes (the run would stop with a
     SimulationError). Its mean pressure at mid-depth is 2.7 % high at this Δt, outside HYDROSTATIC_PRESSURE_REL
-    (docs/mps.md)."""
+    (docs/validation/mps.md)."""
     scene = load_scene(scene_path("hydrostatic_tank"), ['mps.source="hs_ecs"'])
     sim, rec = run_in_memory(scene)
     assert_level_held(scene, rec)

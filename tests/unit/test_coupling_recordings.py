@@ -57,6 +57,7 @@ def test_mound_water_has_its_own_entity(tmp_path):
     summary = json.loads((out / "run.json").read_text())
     assert summary["status"] == "completed"
 
+@pytest.mark.slow
 
 def test_calibrate_reports_both_modes_and_the_alpha_b_that_restores_buoyancy(tmp_path):
     table = tmp_path / "calibration.json"

@@ -10,5 +10,5 @@
                   terms implicit, nonlinear terms by predictor–corrector
 
 Equations and scheme: ``docs/physics.md`` §8, with the choices made here and their measurements in
-``docs/boussinesq.md``. A Boussinesq-only scene builds no particle field.
+``docs/validation/boussinesq.md``. A Boussinesq-only scene builds no particle field.
 """

@@ -15,7 +15,7 @@ Water particles never see block particles in the MPS sums. Instead, every MPS st
    the face (the specification's ΔA = d0²/r_elb is that weight for a full band on the lattice; dividing by the band's
    actual count instead makes the force independent of how many particles happen to sit in the band: with the
    fixed ΔA one particle more or less in a band of 32 changes the face force by 3 % of the *absolute* face
-   pressure, 12 % of the buoyancy at a depth of four block heights, measured; docs/coupling.md).
+   pressure, 12 % of the buoyancy at a depth of four block heights, measured; docs/validation/coupling.md).
    Two forces are kept: ``paper`` with the pressures as sampled, and ``consistent`` with each band pressure
    extrapolated hydrostatically to its foot, p_j + ρ g⃗·(ξ_j − r_j) (exact buoyancy with α_b = 1 for a linear
    pressure field).

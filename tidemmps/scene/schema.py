@@ -111,7 +111,7 @@ class MPSConfig(SceneModel):
     preconditioner: Literal["jacobi", "ssor", "auto"] = Field(
         "auto", description="Preconditioner of the CG: 'jacobi' (diagonal), 'ssor' (symmetric SOR, serial: "
         "~3.4x fewer iterations, ~15 % faster steps on the CPU), 'auto' = ssor on the CPU backend, jacobi on a GPU "
-        "(docs/mps.md).")
+        "(docs/validation/mps.md).")
     ssor_relaxation: float = Field(1.6, gt=0, lt=2, description="Relaxation omega of the SSOR preconditioner [-] "
                                    "(1.5-1.7 took the fewest iterations at L/80).")
     compressibility: float = Field(
@@ -128,7 +128,7 @@ class MPSConfig(SceneModel):
         0.01, gt=0, le=1, description="gamma [-] of the mixed source: weight of the number-density deviation "
         "against the velocity divergence (Tanaka & Masunaga 2010 use 0.01-0.05).")
     gradient: Literal["ko96", "cmps"] = Field(
-        "ko96", description="Pressure gradient: 'ko96' (KO98 p-hat form) or 'cmps' (Khayyer & Gotoh 2008; see docs/mps.md)."
+        "ko96", description="Pressure gradient: 'ko96' (KO98 p-hat form) or 'cmps' (Khayyer & Gotoh 2008; see docs/validation/mps.md)."
     )
     gradient_correction: bool = Field(
         True, description="Multiply the pressure gradient by the correction matrix of Khayyer & Gotoh (2011), "

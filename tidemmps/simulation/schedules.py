@@ -35,26 +35,28 @@ class IterationInterval(Schedule):
 
 
 class TimeInterval(Schedule):
-    """At the start and then at the first step that reaches each multiple of ``interval`` [s] of simulated time."""
+    """At the start and then at every multiple of ``interval`` [s] of simulated time after it. The loop lands on
+    these times (``next_time``); a step that reaches one within the loop's tolerance fires it."""
 
     def __init__(self, interval: float):
         if not interval > 0:
             raise ValueError(f"TimeInterval needs interval > 0 (got {interval})")
         self.interval = interval
-        self._next = 0.0
+        self._first = 0.0
+        self._count = 0  # times fired
 
     def start(self, sim) -> bool:
-        self._next = sim.time
+        self._first, self._count = sim.time, 0
         return self.due(sim)
 
     def due(self, sim) -> bool:
-        if sim.time >= self._next - sim.time_tolerance:
-            self._next += self.interval
+        if sim.time >= self.next_time() - sim.time_tolerance:
+            self._count += 1
             return True
         return False
 
     def next_time(self) -> float:
-        return self._next
+        return self._first + self._count * self.interval
 
 
 class WallTimeInterval(Schedule):

@@ -2,7 +2,7 @@
 
     before the first step: the callbacks due at the start (the frame at t = 0)
     until the stop time, a step limit or a stop request, step():
-        dt = min(time.dt, every stage's stable Δt)
+        dt = min(time.dt, every stage's stable Δt), shortened to land on the next output, exchange or stop time
         every stage advances from t to t + dt, in order
         t ← t + dt; the step's statistics are gathered from the stages
         the callbacks due now run, in the order they were added (health first)
@@ -27,6 +27,9 @@ from tidemmps.simulation.clock import Clock
 from tidemmps.simulation.schedules import IterationInterval, Schedule
 
 TIME_TOLERANCE_REL = 1e-12  # a time within this fraction of max(1 s, the stop time) of a target counts as reached
+# A step that would stop short of the next target by less than this fraction of itself is halved with the rest, so
+# that two equal steps reach the target instead of a full step and a sliver.
+SLIVER_FRACTION = 0.1
 
 
 class Simulation:
@@ -44,6 +47,7 @@ class Simulation:
         self.last_step: StepStats | None = None
         self.stop_reason: str | None = None
         self.time_tolerance = TIME_TOLERANCE_REL * max(1.0, clock.stop)
+        self._stop = clock.stop
         self.callbacks: list[tuple[Schedule, object]] = []
         self.add_callback(HealthCheck(), IterationInterval(1))
         watchers = [probe for probe in self.probes if probe.events]
@@ -87,7 +91,7 @@ class Simulation:
         ``last_step``) the step's statistics. The first call also runs the callbacks due at the start."""
         if not self._started:
             self._start()
-        dt = self.clock.dt(self.stages)
+        dt = self._aligned(self.clock.dt(self.stages))
         for stage in self.stages:
             stage.advance(dt, self.time)
         self.time += dt
@@ -100,6 +104,25 @@ class Simulation:
             if schedule.due(self):
                 callback(self)
         return self.last_step
+
+    def _aligned(self, dt: float) -> float:
+        """``dt`` shortened to land on the next target: the next step of a stage on its own clock, and — unless every
+        stage runs on such a clock (a wave-only run, whose frames come at the first step at or after each output
+        time) — the next time a time-scheduled callback runs, and the stop time."""
+        targets = [t for t in (stage.next_exchange_time() for stage in self.stages) if t is not None]
+        if len(targets) < len(self.stages):
+            targets += [t for t in (schedule.next_time() for schedule, _ in self.callbacks) if t is not None]
+            targets.append(self._stop)
+        tolerance = self.time_tolerance
+        ahead = [t for t in targets if t > self.time + tolerance]
+        if not ahead:
+            return dt
+        gap = min(ahead) - self.time
+        if dt > gap + tolerance:
+            return gap
+        if tolerance < gap - dt < SLIVER_FRACTION * dt:
+            return 0.5 * gap
+        return dt
 
     def _start(self) -> None:
         self._started = True
@@ -132,6 +155,7 @@ class Simulation:
         them)."""
         stop = self.clock.stop if stop is None else stop
         self.time_tolerance = TIME_TOLERANCE_REL * max(1.0, stop)
+        self._stop = stop
         first = self.iteration
         start = wallclock.perf_counter()
         try:
