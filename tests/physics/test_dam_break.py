@@ -40,11 +40,13 @@ def test_front_position_matches_martin_moyce(record):
     assert record["front_max_error"] < tol.DAM_BREAK_FRONT_REL, record["front_error"]
 
 
-@pytest.mark.xfail(strict=True, reason="not reached, measured at L/40 (GC, SSOR-CG): with the front's shift dT = 0.2 "
-                   "the column height error is 2.5-7.7 % for tau <= 2.0 but 9.3-15.8 % for tau = 2.2-2.7 (the model "
-                   "column drains too slowly late); unshifted 9.8 % while the front then errs by 21 %. No shift in "
-                   "0-0.3 meets both in any of eight variants (L/80, dt, viscosity, mixed and HS + ECS sources, "
-                   "a longer tank; docs/validation/mps.md, tidemmps validate)")
+@pytest.mark.xfail(strict=True, reason="not reached, measured at L/40 (GC, SSOR-CG, frames every 2.5 ms): with the "
+                   "front's shift dT = 0.2 the column height error is 2.7-7.3 % for tau <= 1.84 but 10.6-20.1 % for "
+                   "tau = 2.0-2.7 (the model column drains too slowly late); unshifted 13.6 % while the front then "
+                   "errs by 22 %. The late height is sensitive to round-off-level changes of the steps (landing on "
+                   "5 ms frames instead gives 9.4 % unshifted, 16.5 % at dT = 0.2). No shift in 0-0.3 meets both in "
+                   "any of eight variants (L/80, dt, viscosity, mixed and HS + ECS sources, a longer tank; "
+                   "docs/validation/mps.md, tidemmps validate)")
 def test_column_height_matches_martin_moyce(record):
     assert len(record["height_tau"]) >= 10
     assert record["height_max_error"] < tol.DAM_BREAK_HEIGHT_REL, record["height_error"]

@@ -27,16 +27,8 @@ SEED = 11
 
 
 @ti.kernel
-def _apply_scalar(state: ti.template(), nb: ti.template(), f: ti.template(), operator: ti.template(),
-                  out: ti.template()):
-    c = f.const[None]
-    for i in range(state.count):
-        out[i] = operator(state, nb, f, c, i)
-
-
-@ti.kernel
-def _apply_vector(state: ti.template(), nb: ti.template(), f: ti.template(), operator: ti.template(),
-                  out: ti.template()):
+def _apply(state: ti.template(), nb: ti.template(), f: ti.template(), operator: ti.template(), out: ti.template()):
+    """out[i] = operator(state, nb, f, c, i) for every particle (a scalar or a vector field ``out``)."""
     c = f.const[None]
     for i in range(state.count):
         out[i] = operator(state, nb, f, c, i)
@@ -130,15 +122,14 @@ class Particles:
         return out
 
     def scalar(self, operator) -> np.ndarray:
-        out = ti.field(float, self.n)
-        s = self.solver
-        _apply_scalar(s.state, s.neighbors, s.fields, operator, out)
-        return out.to_numpy()
+        return self._apply(operator, ti.field(float, self.n))
 
     def vector(self, operator) -> np.ndarray:
-        out = ti.Vector.field(2, float, self.n)
+        return self._apply(operator, ti.Vector.field(2, float, self.n))
+
+    def _apply(self, operator, out) -> np.ndarray:
         s = self.solver
-        _apply_vector(s.state, s.neighbors, s.fields, operator, out)
+        _apply(s.state, s.neighbors, s.fields, operator, out)
         return out.to_numpy()
 
 

@@ -13,24 +13,29 @@ from tidemmps.contract.particles import ParticleSet
 from tidemmps.runtime import real_dtype
 
 
+# The per-particle fields: name -> (vector width, 0 for a scalar; type). Every field is reordered with the others.
+FIELDS = {"x": (2, float), "v": (2, float), "p": (0, float), "p_solve": (0, float), "p_previous": (0, float),
+          "kind": (0, ti.i32), "pid": (0, ti.i32)}
+
+
+def _allocate(owner, count: int) -> None:
+    for name, (width, dtype) in FIELDS.items():
+        setattr(owner, name, ti.Vector.field(width, dtype, count) if width else ti.field(dtype, count))
+
+
 @ti.data_oriented
 class ParticleState:
     """Fields ``x, v [count, 2]``, ``p [count]``, ``kind, pid [count]`` for a fixed particle count.
 
     ``p_solve`` is the pressure equation's own solution, before negative pressures are clipped into ``p``: the
-    warm start of the next solve (an unclipped start saves ~13 % of the CG iterations of the dam break at L/80).
+    warm start of the next solve (an unclipped start saves ~13 % of the CG iterations of the dam break at L/80);
+    ``p_previous`` the solution of the step before (for the linear extrapolation of the warm start).
     """
 
     def __init__(self, particles: ParticleSet):
         n = particles.count
         self.count = n
-        self.x = ti.Vector.field(2, float, n)
-        self.v = ti.Vector.field(2, float, n)
-        self.p = ti.field(float, n)
-        self.p_solve = ti.field(float, n)
-        self.p_previous = ti.field(float, n)
-        self.kind = ti.field(ti.i32, n)
-        self.pid = ti.field(ti.i32, n)
+        _allocate(self, n)
         dtype = real_dtype()
         self.x.from_numpy(particles.position.astype(dtype))
         self.v.from_numpy(particles.velocity.astype(dtype))
@@ -63,23 +68,14 @@ class ParticleReorder:
     """Permutes every particle field into cell order (gather into scratch, copy back) for memory locality."""
 
     def __init__(self, state: ParticleState):
-        n = state.count
-        self.x = ti.Vector.field(2, float, n)
-        self.v = ti.Vector.field(2, float, n)
-        self.p = ti.field(float, n)
-        self.p_solve = ti.field(float, n)
-        self.p_previous = ti.field(float, n)
-        self.kind = ti.field(ti.i32, n)
-        self.pid = ti.field(ti.i32, n)
+        _allocate(self, state.count)
 
     @ti.kernel
     def apply(self, state: ti.template(), order: ti.template()):
-        for s in range(state.count):
+        for s in range(state.count):  # every field of FIELDS
             i = order[s]
             self.x[s], self.v[s], self.p[s], self.p_solve[s] = state.x[i], state.v[i], state.p[i], state.p_solve[i]
-            self.kind[s], self.pid[s] = state.kind[i], state.pid[i]
-            self.p_previous[s] = state.p_previous[i]
+            self.p_previous[s], self.kind[s], self.pid[s] = state.p_previous[i], state.kind[i], state.pid[i]
         for s in range(state.count):
-            state.p_previous[s] = self.p_previous[s]
             state.x[s], state.v[s], state.p[s], state.p_solve[s] = self.x[s], self.v[s], self.p[s], self.p_solve[s]
-            state.kind[s], state.pid[s] = self.kind[s], self.pid[s]
+            state.p_previous[s], state.kind[s], state.pid[s] = self.p_previous[s], self.kind[s], self.pid[s]

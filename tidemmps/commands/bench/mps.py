@@ -66,22 +66,20 @@ def bench_pressure_solvers(sim) -> list[dict]:
     A, b = solver.assembled_system()
     s = solver.settings
     tol, system = s.solver_tolerance, solver.fields.system
-    cg = ConjugateGradient(tol, s.solver_max_iterations, "jacobi", s.ssor_relaxation)
 
-    def taichi_cg():
-        solver.state.p.fill(0.0)
-        return cg.solve(system, solver.state.p)
+    def in_kernel(preconditioner: str):
+        """(best time, result, solution) of the in-kernel CG from p = 0."""
+        cg = ConjugateGradient(tol, s.solver_max_iterations, preconditioner, s.ssor_relaxation)
 
-    t_ti, result = _best(taichi_cg)
-    p_ti = solver.state.p.to_numpy()
-    ssor = ConjugateGradient(tol, s.solver_max_iterations, "ssor", s.ssor_relaxation)
+        def solve():
+            solver.state.p.fill(0.0)
+            return cg.solve(system, solver.state.p)
 
-    def taichi_cg_ssor():
-        solver.state.p.fill(0.0)
-        return ssor.solve(system, solver.state.p)
+        t, result = _best(solve)
+        return t, result, solver.state.p.to_numpy()
 
-    t_ssor, result_ssor = _best(taichi_cg_ssor)
-    p_ssor = solver.state.p.to_numpy()
+    t_ti, result, p_ti = in_kernel("jacobi")
+    t_ssor, result_ssor, p_ssor = in_kernel("ssor")
     inv_diag = 1.0 / A.diagonal()
     M = linalg.LinearOperator(A.shape, matvec=lambda r: inv_diag * r)
     counter = []

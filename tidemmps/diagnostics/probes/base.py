@@ -84,3 +84,27 @@ class Probe:
 
     def spec(self) -> ProbeSpec:
         return ProbeSpec(self.name, self.kind, self.units, self.components, self.component_units, self.events)
+
+
+class PointTable(ProbeTable):
+    """Keys of a probe that averages over the particles near a point."""
+
+    x: float = Field(description="Point x [m].")
+    z: float = Field(description="Point z [m].")
+    radius: float = Field(0.0, ge=0, description="Averaging radius [m]; 0 = 2 l0.")
+
+
+class PointProbe(Probe):
+    """A probe over the particles within ``radius`` of (x, z); ``near`` selects them."""
+
+    def __init__(self, name, x, z, radius):
+        super().__init__(name)
+        self.point, self.radius = np.array([x, z]), radius
+
+    @classmethod
+    def from_table(cls, t, context):
+        return cls(t.name, t.x, t.z, t.radius or 2.0 * context.particle_spacing)
+
+    def near(self, snap: Snapshot) -> np.ndarray:
+        """[N] bool: the particles within the radius."""
+        return np.linalg.norm(snap.particles.position - self.point, axis=1) < self.radius
