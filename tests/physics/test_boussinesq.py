@@ -11,12 +11,17 @@ import pytest
 from tests import tolerances as tol
 from tests.conftest import load_named_scene, run_in_memory
 from tidemmps.boussinesq import dispersion
-from tidemmps.scene.wave_model import wave_model
 from tidemmps.boussinesq.makers import solitary_celerity
 from tidemmps.diagnostics.validation import read_reference
 from tidemmps.diagnostics.waves import (
-    best_shift, crest, gauge_error, harmonic_amplitude, incident_reflected, measured_wavenumber,
+    best_shift,
+    crest,
+    gauge_error,
+    harmonic_amplitude,
+    incident_reflected,
+    measured_wavenumber,
 )
+from tidemmps.scene.wave_model import wave_model
 
 DEPTH = 0.5  # regular_waves_flat.toml
 GRAVITY = 9.81

@@ -8,10 +8,10 @@ import math
 
 import pytest
 
-from tidemmps.diagnostics.validation import dam_break_errors, read_reference
-from tidemmps.scene import load_scene
 from tests import tolerances as tol
 from tests.conftest import run_in_memory
+from tidemmps.diagnostics.validation import dam_break_errors, read_reference
+from tidemmps.scene import load_scene
 
 pytestmark = pytest.mark.slow  # the full L/40 dam break (about 45 s)
 

@@ -11,10 +11,10 @@ import math
 import numpy as np
 import pytest
 
-from tidemmps.dem.contact_law import flat_impact_restitution
-from tidemmps.scene.settings import contact_law
 from tests import tolerances as tol
 from tests.conftest import build_scene, load_named_scene, run_in_memory
+from tidemmps.dem.contact_law import flat_impact_restitution
+from tidemmps.scene.settings import contact_law
 
 D0 = 0.01
 

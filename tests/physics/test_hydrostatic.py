@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from tidemmps.scene import load_scene
 from tests import tolerances as tol
 from tests.conftest import run_in_memory
+from tidemmps.scene import load_scene
 
 pytestmark = pytest.mark.slow  # 1 s of still water at l0 = 5 mm, twice (about 30 s)
 

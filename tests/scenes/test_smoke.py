@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from tests.conftest import REPO, run_in_memory
 from tidemmps.scene import load_scene
 from tidemmps.scene.describe import describe
-from tests.conftest import REPO, run_in_memory
 
 SCENES = sorted((REPO / "scenes").glob("*.toml"))
 SMOKE_STEPS = 5

@@ -9,6 +9,7 @@ import pytest
 
 from tests.conftest import REPO
 from tests.unit.test_cli_and_recordings import tidemmps, verify_rrd
+from tidemmps.recorders import RunFile
 
 DROP = REPO / "scenes" / "block_drop.toml"
 INCLINE = REPO / "scenes" / "block_on_incline.toml"
@@ -62,11 +63,10 @@ def test_hdf5_holds_block_series_with_units(drop_dir):
 def test_motion_events_reach_hdf5_and_rerun(incline_dir):
     from rerun.chunk import RrdReader
 
-    with h5py.File(incline_dir / "run.h5", "r") as f:
-        events = f["probes/moves/events"]
-        assert [b.decode() for b in events["block"][:]] == ["block_0_0"]
-        assert 0.0 < events["time"][0] < 0.3 and events["displacement"][0] > 0.005
-        assert f["probes/moves/value"][-1, 0] == 1.0
+    with RunFile(incline_dir) as run:
+        (event,) = run.events("moves")
+        assert event.block == "block_0_0" and 0.0 < event.time < 0.3 and event.displacement > 0.005
+        assert run.probe("moves")[1][-1, 0] == 1.0
     paths = set(RrdReader(incline_dir / "run.rrd").store().schema().entity_paths())
     assert "/events/moves" in paths
 
@@ -108,8 +108,8 @@ def test_unphysical_block_speed_stops_the_run_naming_the_block(tmp_path):
     assert len(line.splitlines()) == 1 and "block 'block'" in line and "dem.max_speed" in line
     summary = json.loads((out / "run.json").read_text())
     assert summary["status"].startswith("failed:")
-    with h5py.File(out / "run.h5", "r") as f:
-        assert f.attrs["status"].startswith("failed:") and f["blocks/block/position"].shape[0] >= 1
+    with RunFile(out) as run:
+        assert run.status.startswith("failed:") and run.block("block", "position").shape[0] >= 1
 
 
 def test_check_describes_blocks_and_the_stability_margin():

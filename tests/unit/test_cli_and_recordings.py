@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import REPO
+from tidemmps.recorders import RunFile
 
 TANK = REPO / "scenes" / "hydrostatic_tank.toml"
 
@@ -142,5 +143,5 @@ def test_unstable_run_stops_with_a_message_and_readable_files(tmp_path):
     assert "left the domain" in result.stderr and len(result.stderr.strip().splitlines()) == 1
     summary = json.loads((out / "run.json").read_text())
     assert summary["status"].startswith("failed:")
-    with h5py.File(out / "run.h5", "r") as f:
-        assert f.attrs["status"].startswith("failed:") and f["time"].shape[0] >= 1
+    with RunFile(out) as run:
+        assert run.status.startswith("failed:") and run.time.shape[0] >= 1

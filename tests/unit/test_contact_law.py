@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from tests.conftest import build_scene
 from tidemmps.dem.contact_law import critical_step, spring_dashpot_constants, stability_limits
 from tidemmps.scene.settings import contact_law
-from tests.conftest import build_scene
 
 
 def symplectic_euler_grows(k, eta, m, dt, steps=4000):

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
-
 from conftest import build_scene, load_named_scene
+from scipy.spatial import cKDTree
 from tolerances import POSITION_ON_LATTICE_ABS
+
 from tidemmps.contract.kinds import DUMMY, FLUID, WALL
 from tidemmps.geometry.lattice import wall_layer_counts
 from tidemmps.mps.lattice_constants import lattice_constants

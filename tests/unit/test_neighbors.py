@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import build_scene
 from tolerances import NEIGHBOR_RADIUS_TIE_REL
-from tidemmps.errors import SimulationError
+
 from tidemmps.contract.kinds import FLUID
+from tidemmps.errors import SimulationError
 from tidemmps.scene.build import build_simulation
 
 SPACING = 0.01  # [m]

@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
-
 from conftest import build_scene, load_named_scene
+from scipy.spatial import cKDTree
 from tolerances import HOST_KERNEL_REL, LATTICE_EXACT_REL, PHYSICS_TABLE_ABS
+
+from tidemmps.contract.kinds import DUMMY, FLUID
 from tidemmps.mps import kernels_explicit as E
 from tidemmps.mps import kernels_ppe as P
 from tidemmps.mps.lattice_constants import lattice_constants
-from tidemmps.contract.kinds import DUMMY, FLUID
 from tidemmps.mps.operators import EXCLUDED, SURFACE, UNKNOWN
 from tidemmps.scene.build import build_simulation
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
-
 from conftest import load_named_scene
 from tolerances import (
     CG_TOLERANCE,
@@ -18,6 +17,7 @@ from tolerances import (
     SOLVER_RESIDUAL_REPORT_REL,
     SPD_ERROR_BOUND_SLACK_REL,
 )
+
 from tidemmps.mps.operators import UNKNOWN
 from tidemmps.mps.pressure_solvers import ConjugateGradient, Jacobi, PressureSolverError
 from tidemmps.scene.build import build_simulation

@@ -23,6 +23,7 @@ from tidemmps.contract.frames import ParticleFrame, Snapshot, StepStats
 from tidemmps.contract.kinds import DUMMY, FLUID, WALL
 from tidemmps.contract.recorder import Recorder
 from tidemmps.contract.run_info import ProbeSpec, RunInfo, StatisticSpec
+from tidemmps.errors import SceneError
 from tidemmps.recorders import MemoryRecorder, RecorderSet, RunFile, open_recorders
 from tidemmps.recorders.colors import (
     INVALID_COLOR,
@@ -33,7 +34,6 @@ from tidemmps.recorders.colors import (
 )
 from tidemmps.recorders.hdf5 import FORMAT, HDF5Recorder, solver_datasets
 from tidemmps.recorders.rerun import RerunRecorder, solver_series
-from tidemmps.errors import SceneError
 from tidemmps.simulation import ProgressReport
 
 LIVE_FALLBACK_MAX_S = 1.0  # the brief: a live recorder with no viewer must not block for seconds

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from tests.unit.test_cli_and_recordings import tidemmps
+from tidemmps.commands.validate import SHIFTS_T
 from tidemmps.diagnostics import martin_moyce
 from tidemmps.diagnostics.validation import best_shift, read_reference, shift_scan
-from tidemmps.commands.validate import SHIFTS_T
 
 L, G = 0.146, 9.81
 T_PER_S, TAU_PER_S = math.sqrt(2 * G / L), math.sqrt(G / L)

@@ -9,6 +9,7 @@ import pytest
 
 from tests.conftest import REPO
 from tests.unit.test_cli_and_recordings import tidemmps, verify_rrd
+from tidemmps.recorders import RunFile
 
 SOLITARY = REPO / "scenes" / "solitary_wave.toml"
 
@@ -104,5 +105,5 @@ def test_an_unphysical_wave_run_stops_with_a_message_and_readable_files(tmp_path
     assert result.returncode == 3, result.stdout + result.stderr
     line = result.stderr.strip()
     assert len(line.splitlines()) == 1 and line.startswith("tidemmps: Boussinesq:") and "boussinesq." in line
-    with h5py.File(out / "run.h5", "r") as f:
-        assert f.attrs["status"].startswith("failed:") and f["waves/eta"].shape[0] >= 1
+    with RunFile(out) as run:
+        assert run.status.startswith("failed:") and run.waves()[2].shape[0] >= 1

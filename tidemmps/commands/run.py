@@ -20,6 +20,7 @@ from tidemmps.scene import load_scene, scene_path, write_resolved
 from tidemmps.scene.build import build_simulation
 from tidemmps.scene.geometry import particle_set
 from tidemmps.scene.run_info import run_info
+from tidemmps.scene.settings import run_settings
 from tidemmps.simulation import IterationInterval, ProgressReport, add_output
 from tidemmps.version import __version__
 
@@ -67,17 +68,18 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
     A ``SimulationError`` ends the run with status "failed: …" (files closed, summary written) and is re-raised;
     a stop rule ends it with status "stopped: …".
     """
-    out_dir = Path(out_dir) if out_dir is not None else default_out_dir(scene.name or "scene")
+    plan = run_settings(scene)
+    out_dir = Path(out_dir) if out_dir is not None else default_out_dir(plan.name)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_resolved(scene, out_dir / "scene.resolved.toml")
     config = runtime.init(arch, precision, threads)
     particles = particle_set(scene)
     simulation = build_simulation(scene, particles)
     recorders = open_recorders(out_dir, run_info(scene, particles, simulation, git_commit()),
-                               rerun=scene.output.rerun, hdf5=scene.output.hdf5, live=live)
-    add_output(simulation, recorders, scene.output.interval)
+                               rerun=plan.rerun, hdf5=plan.hdf5, live=live)
+    add_output(simulation, recorders, plan.interval)
     if progress:
-        simulation.add_callback(ProgressReport(scene.time.stop, scene.name or "scene"), IterationInterval(1))
+        simulation.add_callback(ProgressReport(plan.stop, plan.name), IterationInterval(1))
     status, error = "completed", None
     try:
         simulation.run()
@@ -94,7 +96,7 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
             recorders.close(status)
         fluid, blocks = (simulation.stage(n) if simulation.has_stage(n) else None for n in ("fluid", "blocks"))
         summary = {
-            "status": status, "scene": scene.name, "out_dir": str(out_dir), "sim_time_s": simulation.time,
+            "status": status, "scene": plan.name, "out_dir": str(out_dir), "sim_time_s": simulation.time,
             "steps": simulation.iteration, "wall_time_s": round(simulation.wall_time, 3),
             **simulation.summary.summary(), "particle_counts": simulation.counts(),
             "particle_steps_per_s": simulation.iteration * particles.count / max(simulation.wall_time, 1e-9),

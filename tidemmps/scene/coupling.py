@@ -21,7 +21,8 @@ class CouplingConfig(SceneModel):
     mode: Literal["consistent", "paper"] = Field(
         "consistent", description="'paper': band pressures as sampled, alpha_b 0.5, no drag reaction (Gotoh et al. "
         "2008); 'consistent': pressure extrapolated to the face, alpha_b 1, drag reaction on the block.")
-    band_width: float = Field(4.0, gt=0, le=10, description="r_elb / d0: width of the pressure band along a face [-].")
+    band_width: float = Field(4.0, gt=0, le=10, description="r_elb / l0: width of the pressure band along a face, in "
+                              "water particle spacings (the band averages the water's pressure over its layers) [-].")
     alpha_b: float | None = Field(
         None, gt=0, description="Factor on the band pressure force in the block equations; unset = 0.5 (paper) or "
         "1 (consistent).")

@@ -8,6 +8,7 @@ fields that are derived from several keys (spacings in metres, domain bounds) as
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 
 from tidemmps.boussinesq.settings import BoussinesqSettings
 from tidemmps.coupling.settings import CouplingSettings
@@ -68,3 +69,20 @@ def coupling_settings(scene, block_names: list[str]) -> CouplingSettings:
 
 def wave_settings(scene, sponge) -> BoussinesqSettings:
     return settings_from(BoussinesqSettings, scene.boussinesq, scene.physics, dt_max=scene.time.dt, sponge=sponge)
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """What a recorded run needs besides the simulation: the run's name, stop time [s], frame interval [s], and
+    which files it writes."""
+
+    name: str
+    stop: float
+    interval: float
+    rerun: bool
+    hdf5: bool
+
+
+def run_settings(scene) -> RunSettings:
+    return RunSettings(scene.name or "scene", scene.time.stop, scene.output.interval, scene.output.rerun,
+                       scene.output.hdf5)
