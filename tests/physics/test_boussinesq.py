@@ -94,7 +94,6 @@ def test_phase_speed_and_generated_height(kh, reference_data):
     assert abs(reflected) / abs(incident) <= tol.SPONGE_REFLECTION
 
 @pytest.mark.slow
-
 def test_irregular_sea_has_the_target_significant_height():
     """A seeded JONSWAP sea (H_m0 = 1 cm, T_p = 1.9 s, 200 components): H_m0 = 4σ of the gauge records over
     540 s (about three repeat periods 1/Δf of the component comb) vs the target."""

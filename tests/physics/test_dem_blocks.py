@@ -81,7 +81,6 @@ def test_block_sticks_on_the_incline_when_tan_theta_is_below_mu(incline_30, fric
     assert abs(s[-1]) < D0  # the settling itself is elastic: well under one spacing
 
 @pytest.mark.slow
-
 def test_incline_result_does_not_depend_on_the_substep_count():
     results = []
     for substeps in (10, 20):
@@ -126,7 +125,6 @@ def test_restitution_with_lowered_damping_matches_the_contact_law(damping, norma
     assert spin < tol.SYMMETRIC_SPIN_REL
 
 @pytest.mark.slow
-
 def test_stack_on_a_1_to_2_slope_does_not_creep():
     scene = load_named_scene("block_stack")
     _, recorder = run_in_memory(scene)

@@ -34,7 +34,7 @@ def test_paper_constants_are_stable_with_ten_substeps_and_not_without():
     law = contact_law(build_scene())  # the defaults: alpha_kn 0.1, alpha_cn 5, alpha_ks 2, alpha_cs 5 (Gotoh et al. 2008)
     limits = stability_limits(law, [2300 * 0.01**2])
     worst = min(limit.critical_dt for limit in limits)
-    assert 1e-4 < worst < 1e-3  # dt_DEM = dt_MPS / 10 = 1e-4 s passes, 1e-3 s would not (docs/physics.md §6.3 table)
+    assert 1e-4 < worst < 1e-3  # dt_DEM = dt_MPS / 10 = 1e-4 s passes, 1e-3 s would not (docs/physics.md §6.3)
     kn, eta_n, ks, eta_s = law.constants(0.23)
     assert (kn, eta_n, ks, eta_s) == pytest.approx((0.1 * 0.23e6, 5 * 230.0, 2 * 0.23e6, 5 * 230.0))
 

@@ -58,7 +58,6 @@ def test_mound_water_has_its_own_entity(tmp_path):
     assert summary["status"] == "completed"
 
 @pytest.mark.slow
-
 def test_calibrate_reports_both_modes_and_the_alpha_b_that_restores_buoyancy(tmp_path):
     table = tmp_path / "calibration.json"
     result = tidemmps("calibrate", STILL, "--time", "0.6", "--out", table, "--threads", "2")

@@ -200,3 +200,11 @@ def test_scene_reference_is_up_to_date():
     )
     for key in ("particle_spacing", "pressure_solver", "column_height", "z_floor"):
         assert key in reference.read_text(encoding="utf-8")
+
+
+def test_a_probe_that_reads_the_water_needs_water():
+    """A pressure probe in a scene of blocks alone would read particles that do not exist: refused on its kind."""
+    blocks = {"block": [{"kind": "rectangle", "name": "b", "center": [0.5, 0.5], "width": 0.04, "height": 0.02}]}
+    with pytest.raises(SceneError, match=r"<dict>: probe\[0\]\.kind: 'pressure' reads the MPS water; the scene has none"):
+        scene_from_dict({**blocks, "probe": [{"kind": "pressure", "name": "p", "x": 0.5, "z": 0.5}]})
+    scene_from_dict({**blocks, "probe": [{"kind": "block_pose", "name": "p", "block": "b"}]})  # this one may

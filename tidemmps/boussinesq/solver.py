@@ -65,6 +65,7 @@ class BoussinesqSolver(Stage):
         self.breaking = (BreakingModel(grid, g, settings.breaking_mixing_length, settings.breaking_onset,
                                        settings.breaking_final) if settings.breaking else None)
         self.eddy_viscosity = np.zeros(n)
+        self._health = None  # measured after each advance; before the first, on demand
         self._prepare_coefficients()
 
     # --- set-up ----------------------------------------------------------------------------------------------
@@ -96,6 +97,7 @@ class BoussinesqSolver(Stage):
         target = time + dt
         while self.time + self.dt <= target + CLOCK_TOLERANCE * self.dt:
             self.step()
+        self._health = self.measure_health()
 
     def step(self) -> None:
         """One step of Δt = ``self.dt``: continuity, then momentum (predictor–corrector), filter, breaking."""
@@ -195,6 +197,9 @@ class BoussinesqSolver(Stage):
         return float(np.interp(x, self.grid.x, self.eta))
 
     def check_health(self) -> Health:
+        return self._health if self._health is not None else self.measure_health()
+
+    def measure_health(self) -> Health:
         """A problem on NaN, a dry cell (the model has no wetting and drying) or a runaway elevation."""
         eta, h = self.eta, self.grid.depth
         if not np.all(np.isfinite(eta)) or not np.all(np.isfinite(self.discharge)):

@@ -65,8 +65,8 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
               arch: str = "cpu", precision: str = "f64", threads: int = 0) -> dict:
     """Run ``scene`` into ``out_dir`` and return the summary written to ``run.json``.
 
-    A ``SimulationError`` ends the run with status "failed: …" (files closed, summary written) and is re-raised;
-    a stop rule ends it with status "stopped: …".
+    A ``SimulationError`` (or any other error) ends the run with status "failed: …" (files closed, summary
+    written) and is re-raised; Ctrl-C with "interrupted"; a stop rule ends it with status "stopped: …".
     """
     plan = run_settings(scene)
     out_dir = Path(out_dir) if out_dir is not None else default_out_dir(plan.name)
@@ -89,6 +89,8 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
         status, error = f"failed: {exc}", exc
     except KeyboardInterrupt as exc:
         status, error = "interrupted", exc
+    except Exception as exc:  # a defect, not the physics: the files still close and say so, then it propagates
+        status, error = f"failed: {type(exc).__name__}: {exc}", exc
     finally:
         try:
             simulation.finish(status)

@@ -7,17 +7,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tidemmps.contract.kinds import FLUID
-
-# Probe names become HDF5 group names and rerun entity path parts, so they stay within a safe alphabet.
-_PROBE_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+# Probe names become HDF5 group names and rerun entity path parts, so they stay within a safe alphabet; the scene's
+# probe tables use the same pattern.
+PROBE_NAME_PATTERN = r"^[A-Za-z0-9_-]+$"
+_PROBE_NAME = re.compile(PROBE_NAME_PATTERN)
 
 
 @dataclass(frozen=True)
 class ProbeSpec:
     """One declared probe.
 
-    ``name``: unique, letters, digits, ``_ . -``. ``kind``: the probe's scene kind (``pressure``, ``front``, …).
+    ``name``: unique, letters, digits, ``_ -``. ``kind``: the probe's scene kind (``pressure``, ``front``, …).
     ``units``: unit of every component ("Pa", "m/s", "m"). ``components``: ``("value",)`` for a scalar probe,
     ``("u", "w")`` for velocity. ``events``: the probe also logs events (``block_motion``).
     """
@@ -35,7 +35,7 @@ class ProbeSpec:
 
     def __post_init__(self) -> None:
         if not _PROBE_NAME.fullmatch(self.name):
-            raise ValueError(f"probe name {self.name!r}: use letters, digits, '_', '.', '-' only")
+            raise ValueError(f"probe name {self.name!r}: use letters, digits, '_', '-' only")
         if not self.kind:
             raise ValueError(f"probe {self.name!r}: kind must not be empty")
         if not self.units:
@@ -48,11 +48,13 @@ class ProbeSpec:
 
 @dataclass(frozen=True)
 class StatisticSpec:
-    """One per-step statistic a stage reports: its name (``/solver/<name>`` in HDF5), units and whether it counts."""
+    """One per-step statistic a stage reports: its name (``/solver/<name>`` in HDF5), units, whether it counts
+    (integer), and whether ``run.json`` summarises it (its mean and maximum over the run)."""
 
     name: str
     units: str
     integer: bool = False
+    summarize: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,10 +141,6 @@ class RunInfo:
     @property
     def particle_count(self) -> int:
         return len(self.particle_kind)
-
-    @property
-    def has_fluid(self) -> bool:
-        return bool(np.any(np.asarray(self.particle_kind) == FLUID))
 
     def probe(self, name: str) -> ProbeSpec:
         for spec in self.probes:

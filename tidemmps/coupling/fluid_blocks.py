@@ -122,13 +122,16 @@ def _host(field) -> np.ndarray:
     return field.to_numpy().astype(np.float64)
 
 
+Nearest = ti.types.struct(r2=float, index=ti.i32)
+
+
 @ti.func
 def _visit_nearest_block_particle(d: ti.template(), point, i, k, found):
-    """found = (r², index) of the nearest block particle so far (supports are not block particles)."""
+    """The nearest block particle so far, its squared distance (supports are not block particles)."""
     if k < d.particle_count:
         r2 = (d.x[k] - point).dot(d.x[k] - point)
-        if r2 < found[0]:
-            found = ti.Vector([r2, ti.cast(k, float)])
+        if r2 < found.r2:
+            found = Nearest(r2=r2, index=k)
     return found
 
 
@@ -144,8 +147,8 @@ def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.templa
         cp.dv[i] = ti.Vector([0.0, 0.0])
         if state.kind[i] == FLUID:
             xi = state.x[i]
-            found = cells.fold_stencil(xi, _visit_nearest_block_particle, d, i, ti.Vector([reach * reach, -1.0]))
-            nearest = ti.cast(found[1], ti.i32)
+            nearest = cells.fold_stencil(xi, _visit_nearest_block_particle, d, i,
+                                         Nearest(r2=reach * reach, index=-1)).index
             if nearest >= 0:
                 b = d.owner[nearest]
                 cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])

@@ -95,6 +95,62 @@ def resolve_contact(f, c, cur: ti.i32, k: ti.i32, slot: ti.i32, partner: ti.i32,
     return next_slot
 
 
+@ti.func
+def particle_contacts(f, c, cur: ti.i32, k: ti.i32, dt: float, slot: ti.i32) -> ti.i32:
+    """The contacts of block particle k with the particles of other blocks and the support discs (its candidates);
+    returns the next free history slot."""
+    b = f.owner[k]
+    xk = f.x[k]
+    mk = f.particle_mass[k]
+    for s in range(f.candidate_count[k]):
+        l = f.candidates[k, s]
+        d = f.x[l] - xk
+        dist = d.norm()
+        if 0.0 < dist < c.d0:
+            n = d / dist
+            point = xk + 0.5 * dist * n
+            v_rel = point_velocity(f, b, point)
+            mass = mk
+            if l < f.particle_count:
+                bl = f.owner[l]
+                v_rel -= point_velocity(f, bl, point)
+                ml = f.particle_mass[l]
+                mass = 2.0 * mk * ml / (mk + ml)
+            slot = resolve_contact(f, c, cur, k, slot, l, n, c.d0 - dist, c.d0, point, v_rel, mass, dt)
+    return slot
+
+
+@ti.func
+def wall_contacts(f, c, cur: ti.i32, k: ti.i32, dt: float, slot: ti.i32) -> ti.i32:
+    """The contacts of block particle k with the wall segments (reach d0/2 from its centre); returns the next slot."""
+    b = f.owner[k]
+    xk = f.x[k]
+    for g in range(c.segment_count):
+        a, e = f.seg_a[g], f.seg_b[g]
+        ab = e - a
+        u = ti.math.clamp((xk - a).dot(ab) / ab.dot(ab), 0.0, 1.0)
+        foot = a + u * ab
+        d = foot - xk
+        dist = d.norm()
+        if 0.0 < dist < 0.5 * c.d0:
+            n = d / dist
+            slot = resolve_contact(f, c, cur, k, slot, f.particle_count + c.support_count + g, n,
+                                   0.5 * c.d0 - dist, 0.5 * c.d0, foot, point_velocity(f, b, foot),
+                                   f.particle_mass[k], dt)
+    return slot
+
+
+@ti.func
+def integrate_block(f, c, b: ti.i32, dt: float):
+    """Symplectic Euler of block b: V += Δt F/M, ω += Δt N/I, then r_G += Δt V, θ += Δt ω (the new velocities)."""
+    force = f.force_contact[b] + f.force_ext[b] + f.mass[b] * c.gravity
+    torque = f.torque_contact[b] + f.torque_ext[b]
+    f.vel[b] += dt * force / f.mass[b]
+    f.omega[b] += dt * torque / f.inertia[b]
+    f.pos[b] += dt * f.vel[b]
+    f.angle[b] += dt * f.omega[b]
+
+
 @ti.kernel
 def substep(f: ti.template(), serial: ti.template(), cur: ti.i32, dt: float):
     """One DEM sub-step: contact forces from history set ``cur`` (new history into ``1 - cur``), then
@@ -110,36 +166,8 @@ def substep(f: ti.template(), serial: ti.template(), cur: ti.i32, dt: float):
         f.block_contacts[b] = 0
     ti.loop_config(serialize=serial)
     for k in range(f.particle_count):
-        b = f.owner[k]
-        xk = f.x[k]
-        mk = f.particle_mass[k]
-        slot = 0
-        for s in range(f.candidate_count[k]):
-            l = f.candidates[k, s]
-            d = f.x[l] - xk
-            dist = d.norm()
-            if 0.0 < dist < c.d0:
-                n = d / dist
-                point = xk + 0.5 * dist * n
-                v_rel = point_velocity(f, b, point)
-                mass = mk
-                if l < f.particle_count:
-                    bl = f.owner[l]
-                    v_rel -= point_velocity(f, bl, point)
-                    ml = f.particle_mass[l]
-                    mass = 2.0 * mk * ml / (mk + ml)
-                slot = resolve_contact(f, c, cur, k, slot, l, n, c.d0 - dist, c.d0, point, v_rel, mass, dt)
-        for g in range(c.segment_count):
-            a, e = f.seg_a[g], f.seg_b[g]
-            ab = e - a
-            u = ti.math.clamp((xk - a).dot(ab) / ab.dot(ab), 0.0, 1.0)
-            foot = a + u * ab
-            d = foot - xk
-            dist = d.norm()
-            if 0.0 < dist < 0.5 * c.d0:
-                n = d / dist
-                slot = resolve_contact(f, c, cur, k, slot, f.particle_count + c.support_count + g, n,
-                                       0.5 * c.d0 - dist, 0.5 * c.d0, foot, point_velocity(f, b, foot), mk, dt)
+        slot = particle_contacts(f, c, cur, k, dt, 0)
+        slot = wall_contacts(f, c, cur, k, dt, slot)
         for h in range(HISTORY_SLOTS):
             if h >= slot:
                 f.partner[1 - cur, k, h] = -1
@@ -147,12 +175,7 @@ def substep(f: ti.template(), serial: ti.template(), cur: ti.i32, dt: float):
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(f.block_count):
         if f.movable[b]:
-            force = f.force_contact[b] + f.force_ext[b] + f.mass[b] * c.gravity
-            torque = f.torque_contact[b] + f.torque_ext[b]
-            f.vel[b] += dt * force / f.mass[b]
-            f.omega[b] += dt * torque / f.inertia[b]
-            f.pos[b] += dt * f.vel[b]
-            f.angle[b] += dt * f.omega[b]
+            integrate_block(f, c, b, dt)
     ti.loop_config(serialize=serial)
     for k in range(f.particle_count):
         place_particle(f, k)

@@ -33,7 +33,7 @@ from tidemmps.runtime import real_dtype
 SKIN = 0.5  # Verlet skin [d0]
 
 
-STATISTICS = (StatisticSpec("block_max_speed", "m/s"), StatisticSpec("contact_count", "1", integer=True),
+STATISTICS = (StatisticSpec("block_max_speed", "m/s"), StatisticSpec("contact_count", "1", integer=True, summarize=True),
               StatisticSpec("max_overlap", "1"))
 
 

@@ -74,6 +74,35 @@ def _visit_row_diagonal(state: ti.template(), f: ti.template(), c, i, j, acc):
 
 
 @ti.func
+def _row_entry(state: ti.template(), f: ti.template(), c, i, j, m, upper: ti.template()):
+    """Entry m of row i for an unknown, non-dummy neighbour j within re_l (while the row has room); returns the next."""
+    A = f.system
+    if state.kind[j] != DUMMY and f.flag[j] == UNKNOWN and m < A.row_start[i + 1]:
+        w = weight((state.x[j] - state.x[i]).norm(), c.re_l)
+        if w > 0.0:
+            A.col[m] = j
+            A.val[m] = -c.lap_coef * w
+            m += 1
+            if ti.static(upper):
+                ti.atomic_max(A.bandwidth[None], j - i)
+    return m
+
+
+@ti.func
+def _visit_upper_entry(state: ti.template(), f: ti.template(), c, i, j, m):
+    if j > i:
+        m = _row_entry(state, f, c, i, j, m, True)
+    return m
+
+
+@ti.func
+def _visit_lower_entry(state: ti.template(), f: ti.template(), c, i, j, m):
+    if j < i:
+        m = _row_entry(state, f, c, i, j, m, False)
+    return m
+
+
+@ti.func
 def source(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, dt):
     """The right-hand side b_i of the chosen source (module docstring)."""
     deviation = (f.number_density[i] - c.n0_n) / c.n0_n
@@ -120,22 +149,10 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
     ti.loop_config(serialize=True)
     for i in range(state.count):
         A.row_start[i + 1] = A.row_start[i] + A.row_count[i]
-    for i in range(state.count):
-        m = A.row_start[i]
-        end = A.row_start[i + 1]
-        for upper in range(2):  # the entries with j > i first, then j < i, each in neighbour order
-            if upper == 1:
-                A.upper_end[i] = m
-            for k in range(nb.neighbor_count[i]):
-                j = nb.neighbors[i, k]
-                if (j > i) == (upper == 0) and state.kind[j] != DUMMY and f.flag[j] == UNKNOWN and m < end:
-                    w = weight((state.x[j] - state.x[i]).norm(), c.re_l)
-                    if w > 0.0:
-                        A.col[m] = j
-                        A.val[m] = -c.lap_coef * w
-                        m += 1
-                        if upper == 0:
-                            ti.atomic_max(A.bandwidth[None], j - i)
+    for i in range(state.count):  # the entries with j > i first, then j < i, each in neighbour order
+        m = fold_neighbors(nb, i, _visit_upper_entry, state, f, c, A.row_start[i])
+        A.upper_end[i] = m
+        fold_neighbors(nb, i, _visit_lower_entry, state, f, c, m)
     return unknowns
 
 

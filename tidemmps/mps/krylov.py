@@ -181,6 +181,36 @@ def _initial_residual(A: ti.template(), x: ti.template(), r: ti.template(), i):
     return value
 
 
+@ti.func
+def _pipelined_update(A: ti.template(), w: ti.template(), x: ti.template(), t, alpha, beta):
+    """Row t of p = u + β p, s = w + β s, x += α p, r −= α s, u = r/diag; returns r_t²."""
+    p = w.u[t] + beta * w.p[t]
+    s = w.w[t] + beta * w.s[t]
+    w.p[t] = p
+    w.s[t] = s
+    x[t] += alpha * p
+    r = w.r[t] - alpha * s
+    w.r[t] = r
+    w.u[t] = r / A.diag[t]
+    return r * r
+
+
+@ti.func
+def _pipelined_product(A: ti.template(), w: ti.template(), k):
+    """Row k of the next w = A u from the upper entries (gathering for j > k, scattering a_kj u_k into row j's
+    buffer); returns (r_k u_k, w_k u_k), its terms of γ and δ."""
+    u = w.u[k]
+    au = w.scatter[k] + A.diag[k] * u
+    w.scatter[k] = 0.0
+    for e in range(A.row_start[k], A.upper_end[k]):
+        j = A.col[e]
+        a = A.val[e]
+        au += a * w.u[j]
+        w.scatter[j] += a * u
+    w.w[k] = au
+    return ti.Vector([w.r[k] * u, au * u])
+
+
 @ti.kernel
 def cg_pipelined(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: float,
                  max_iterations: ti.i32) -> ti.types.vector(3, float):
@@ -234,28 +264,11 @@ def cg_pipelined(A: ti.template(), w: ti.template(), x: ti.template(), tolerance
         delta_next = 0.0
         for t in range(n + bandwidth):
             if t < n:  # update row t
-                p = w.u[t] + beta * w.p[t]
-                s = w.w[t] + beta * w.s[t]
-                w.p[t] = p
-                w.s[t] = s
-                x[t] += alpha * p
-                r = w.r[t] - alpha * s
-                w.r[t] = r
-                w.u[t] = r / A.diag[t]
-                rr += r * r
-            k = t - bandwidth
-            if k >= 0:  # next product of row k: rows up to k + bandwidth are updated
-                u = w.u[k]
-                au = w.scatter[k] + A.diag[k] * u
-                w.scatter[k] = 0.0
-                for e in range(A.row_start[k], A.upper_end[k]):
-                    j = A.col[e]
-                    a = A.val[e]
-                    au += a * w.u[j]
-                    w.scatter[j] += a * u
-                w.w[k] = au
-                gamma_next += w.r[k] * u
-                delta_next += au * u
+                rr += _pipelined_update(A, w, x, t, alpha, beta)
+            if t >= bandwidth:  # next product of row t − bandwidth: the rows up to t are updated
+                sums = _pipelined_product(A, w, t - bandwidth)
+                gamma_next += sums[0]
+                delta_next += sums[1]
         iterations += 1
         gamma_old = gamma
         eta_old = eta
@@ -295,6 +308,25 @@ def ssor_backward_sweep(A: ti.template(), w: ti.template(), omega):
     return rz
 
 
+@ti.func
+def _ssor_direction(A: ti.template(), w: ti.template(), i, beta):
+    """Row i of q = A z + β q (A z from the upper entries, the lower part arrived from the rows before by the
+    symmetric scatter) and p = z + β p; returns p_i q_i."""
+    z = w.z[i]
+    q = w.scatter[i] + A.diag[i] * z
+    w.scatter[i] = 0.0
+    for e in range(A.row_start[i], A.upper_end[i]):
+        j = A.col[e]
+        a = A.val[e]
+        q += a * w.z[j]
+        w.scatter[j] += a * z
+    p = z + beta * w.p[i]
+    q += beta * w.q[i]
+    w.p[i] = p
+    w.q[i] = q
+    return p * q
+
+
 @ti.kernel
 def cg_ssor(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: float, max_iterations: ti.i32,
             omega: float) -> ti.types.vector(3, float):
@@ -327,19 +359,7 @@ def cg_ssor(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: 
     while bb > 0.0 and rr > tolerance_sq * bb and iterations < max_iterations and rr == rr:
         pq = 0.0
         for i in range(n):
-            z = w.z[i]
-            q = w.scatter[i] + A.diag[i] * z  # the lower part arrived from the rows before (symmetric scatter)
-            w.scatter[i] = 0.0
-            for e in range(A.row_start[i], A.upper_end[i]):
-                j = A.col[e]
-                a = A.val[e]
-                q += a * w.z[j]
-                w.scatter[j] += a * z
-            p = z + beta * w.p[i]
-            q += beta * w.q[i]
-            w.p[i] = p
-            w.q[i] = q
-            pq += p * q
+            pq += _ssor_direction(A, w, i, beta)
         alpha = 0.0
         if pq > 0.0:
             alpha = rz / pq

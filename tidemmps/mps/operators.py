@@ -4,7 +4,8 @@ Every operator is a sum over the neighbour list of particle ``i``, written as a 
 folded over the list by :func:`fold_neighbors` (the one neighbour loop of the package). A visit has the signature
 ``visit(state, f, c, i, j, acc) -> acc``: ``state`` the particle fields (``particles.state.ParticleState``), ``f``
 the solver's work fields (``mps.fields.MPSFields``), ``c`` the constants struct (``f.const[None]``, by value).
-Each operator is tested on its own against a host evaluation (``tests/unit/test_operators.py``).
+Each operator is tested on its own against a host evaluation (``tests/unit/test_pointwise_operators.py``); the
+kernels that compose them in ``tests/unit/test_operators.py``.
 
 Notation (docs/notation.md): ``re`` effective radius [m]; ``w`` the Koshizuka–Oka (1996) weight ``re/r − 1``;
 ``d = 2`` dimensions; surface flags ``UNKNOWN = 0`` (pressure solved), ``SURFACE = 1`` (Dirichlet p = 0),

@@ -1,7 +1,7 @@
 """Permeable rubble mound (docs/physics.md §4): quadratic drag on the water particles inside the mound polygons.
 
-Per unit mass of water, F = −K |ū| ū with K = ½ C_Dm (1 − γ_m)/γ_m / d0 and ū the local mean velocity (Shepard
-average with W(r) = (1 − r/r_a)², r_a = 2.1 d0, over the particle itself and its fluid neighbours). It is applied
+Per unit mass of water, F = −K |ū| ū with K = ½ C_Dm (1 − γ_m)/γ_m / l0 and ū the local mean velocity (Shepard
+average with W(r) = (1 − r/r_a)², r_a = 2.1 l0, over the particle itself and its fluid neighbours). It is applied
 after the predictor as u* ← f(a) u* with a = Δt K |ū| (``drag_factor``), and the predicted position follows the
 changed velocity:
 

@@ -36,7 +36,7 @@ ESCAPE_MARGIN = 0.5  # [l0] beyond the domain edge, where the first wall layer's
 NEIGHBOR_CAPACITY = 96  # list slots per particle; ~36 are used on the lattice with re_l = 3.1 l0
 
 
-STATISTICS = (StatisticSpec("ppe_iterations", "1", integer=True), StatisticSpec("ppe_residual", "1"),
+STATISTICS = (StatisticSpec("ppe_iterations", "1", integer=True, summarize=True), StatisticSpec("ppe_residual", "1"),
               StatisticSpec("max_speed", "m/s"), StatisticSpec("particle_count", "1", integer=True))
 
 

@@ -12,15 +12,16 @@ import taichi as ti
 from tidemmps.contract.particles import ParticleSet
 from tidemmps.runtime import real_dtype
 
-
 # The per-particle fields: name -> (vector width, 0 for a scalar; type). Every field is reordered with the others.
 FIELDS = {"x": (2, float), "v": (2, float), "p": (0, float), "p_solve": (0, float), "p_previous": (0, float),
           "kind": (0, ti.i32), "pid": (0, ti.i32)}
 
 
 def _allocate(owner, count: int) -> None:
+    """The fields of FIELDS on ``owner``, and ``owner.fields``: all of them, in that order (for static loops)."""
     for name, (width, dtype) in FIELDS.items():
         setattr(owner, name, ti.Vector.field(width, dtype, count) if width else ti.field(dtype, count))
+    owner.fields = tuple(getattr(owner, name) for name in FIELDS)
 
 
 @ti.data_oriented
@@ -72,10 +73,10 @@ class ParticleReorder:
 
     @ti.kernel
     def apply(self, state: ti.template(), order: ti.template()):
-        for s in range(state.count):  # every field of FIELDS
-            i = order[s]
-            self.x[s], self.v[s], self.p[s], self.p_solve[s] = state.x[i], state.v[i], state.p[i], state.p_solve[i]
-            self.p_previous[s], self.kind[s], self.pid[s] = state.p_previous[i], state.kind[i], state.pid[i]
         for s in range(state.count):
-            state.x[s], state.v[s], state.p[s], state.p_solve[s] = self.x[s], self.v[s], self.p[s], self.p_solve[s]
-            state.p_previous[s], state.kind[s], state.pid[s] = self.p_previous[s], self.kind[s], self.pid[s]
+            i = order[s]
+            for scratch, field in ti.static(zip(self.fields, state.fields)):
+                scratch[s] = field[i]
+        for s in range(state.count):
+            for scratch, field in ti.static(zip(self.fields, state.fields)):
+                field[s] = scratch[s]

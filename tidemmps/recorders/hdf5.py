@@ -177,12 +177,11 @@ class HDF5Recorder(Recorder):
         if state is None or (info.coupled and snap.loads is None):
             raise ValueError("snapshot has no block state (or no fluid loads) but the run has blocks (in water)")
         _append(self._dataset("blocks/time"), snap.time)
-        parts = [(state, BLOCK_DATASETS)] + ([(snap.loads, LOAD_DATASETS)] if info.coupled else [])
         for index, spec in enumerate(info.blocks):
-            for part, names in parts:
-                for name in names:
-                    _append(self._dataset(f"blocks/{spec.name}/{name}"),
-                            np.asarray(getattr(part, name), dtype=np.float64)[index])
+            for name in _block_datasets(info):
+                part = state if name in BLOCK_DATASETS else snap.loads
+                _append(self._dataset(f"blocks/{spec.name}/{name}"),
+                        np.asarray(getattr(part, name), dtype=np.float64)[index])
         if info.block_particles and state.particle_position is not None:
             _append(self._dataset("blocks/particle_position"), state.particle_position)
 

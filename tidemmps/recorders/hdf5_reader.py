@@ -51,6 +51,12 @@ class RunFile:
         except (KeyError, OSError) as exc:
             raise SceneError(str(self.path), f"/{key}", f"cannot read the dataset ({exc})") from None
 
+    def _attribute(self, key: str, name: str):
+        try:
+            return (self._file[key] if key else self._file).attrs[name]
+        except (KeyError, OSError) as exc:
+            raise SceneError(str(self.path), f"/{key}", f"cannot read the attribute {name!r} ({exc})") from None
+
     def has(self, key: str) -> bool:
         return key in self._file
 
@@ -58,15 +64,16 @@ class RunFile:
     @property
     def status(self) -> str:
         """``running``, ``completed``, ``stopped: …`` or the failure message."""
-        return str(self._file.attrs["status"])
+        return str(self._attribute("", "status"))
 
     @property
     def scene_text(self) -> str:
         """The resolved scene TOML the run used."""
-        return str(self._file.attrs["scene"])
+        return str(self._attribute("", "scene"))
 
     def attribute(self, name: str):
-        return self._file.attrs[name]
+        """A root attribute (``format``, ``git_commit``, ``particle_spacing``, …)."""
+        return self._attribute("", name)
 
     @property
     def time(self) -> np.ndarray:
@@ -93,6 +100,9 @@ class RunFile:
     def _frame(self, key: str, frame: int) -> np.ndarray:
         if not self.has(key):
             raise SceneError(str(self.path), f"/{key}", "not in this run (output.particles = false, or no fluid)")
+        frames = self._file[key].shape[0]
+        if not -frames <= frame < frames:
+            raise SceneError(str(self.path), f"/{key}", f"no frame {frame} (the run has {frames})")
         return self._file[key][frame]
 
     # --- probes, statistics, blocks, waves ------------------------------------------------------------------
@@ -105,7 +115,7 @@ class RunFile:
         return self._read(f"probes/{name}/time"), self._read(f"probes/{name}/value")
 
     def probe_units(self, name: str) -> str:
-        return str(self._file[f"probes/{name}/value"].attrs["units"])
+        return str(self._attribute(f"probes/{name}/value", "units"))
 
     def events(self, name: str) -> list[Event]:
         """The events an event probe (``block_motion``) logged, in order."""
@@ -117,7 +127,7 @@ class RunFile:
 
     @property
     def solver_names(self) -> list[str]:
-        return list(self._file["solver"])
+        return list(self._file["solver"]) if self.has("solver") else []
 
     def solver(self, name: str) -> np.ndarray:
         """One step statistic over every step, shape [S] (``step``, ``time``, ``dt``, ``ppe_iterations``, …)."""

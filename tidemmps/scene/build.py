@@ -2,7 +2,8 @@
 
 A scene builds only the physics it has: ``[[fluid]]`` regions (or filled mounds) make the MPS stage ``fluid``,
 blocks the DEM stage ``blocks``, both together the exchange ``fluid_blocks`` between them (whose overlap drag
-joins the MPS body forces), ``[boussinesq]`` the wave stage ``waves``. The stages advance in that order.
+joins the MPS body forces), ``[boussinesq]`` the wave stage ``waves``. They advance in the order fluid,
+fluid_blocks, blocks, waves.
 """
 
 from __future__ import annotations
@@ -23,15 +24,12 @@ from tidemmps.scene.geometry import (
     block_walls,
     has_blocks,
     has_fluid,
+    has_waves,
     particle_set,
     support_discs,
 )
 from tidemmps.scene.settings import contact_law, coupling_settings, dem_settings, mps_settings
 from tidemmps.simulation import Clock, IterationInterval, Simulation, WallTimeLimit
-
-
-def has_waves(scene) -> bool:
-    return scene.boussinesq is not None
 
 
 def check_physics(scene, shapes: list[BlockShape]) -> None:

@@ -8,13 +8,14 @@ import math
 from tidemmps.contract.kinds import DUMMY, FLUID, WALL
 from tidemmps.mps.lattice_constants import lattice_constants
 from tidemmps.mps.mound_law import mound_drag_coefficient
-from tidemmps.scene.build import check_dem_stability, check_physics, has_waves
+from tidemmps.scene.build import check_dem_stability, check_physics
 from tidemmps.scene.geometry import (
     block_shapes,
     block_spacing,
     block_walls,
     has_blocks,
     has_fluid,
+    has_waves,
     particle_set,
     support_discs,
 )

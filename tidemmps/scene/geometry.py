@@ -46,6 +46,11 @@ def has_blocks(scene) -> bool:
     return bool(scene.block or scene.block_row)
 
 
+def has_waves(scene) -> bool:
+    """An offshore wave model: a ``[boussinesq]`` table."""
+    return scene.boussinesq is not None
+
+
 def particle_set(scene) -> ParticleSet:
     """The MPS particles (fluid, wall, dummy): ``[[fluid]]`` regions, then filled mounds; empty without water."""
     if not has_fluid(scene):

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import copy
 import re
+import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import tomllib
 from pydantic import BaseModel, ValidationError
 
 from tidemmps.errors import SceneError

@@ -8,4 +8,4 @@ from pydantic import Field
 
 from tidemmps.diagnostics.probes import PROBE_TYPES
 
-ProbeTable = Annotated[Union[tuple(probe.Table for probe in PROBE_TYPES)], Field(discriminator="kind")]
+ProbeEntry = Annotated[Union[tuple(probe.Table for probe in PROBE_TYPES)], Field(discriminator="kind")]

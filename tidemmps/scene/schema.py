@@ -20,14 +20,14 @@ from tidemmps.scene.base import inline_toml, table_model
 from tidemmps.scene.blocks import Block, BlockPolygon, BlockRectangle, BlockRow, DEMConfig, Support
 from tidemmps.scene.coupling import CouplingConfig, Mound
 from tidemmps.scene.geometry import block_spacing, entry_shapes, has_fluid
-from tidemmps.scene.probes import ProbeTable
+from tidemmps.scene.probes import ProbeEntry
 from tidemmps.scene.regions import FluidBox, FluidPolygon, FluidRegion, WallBox, WallPolygon, WallPolyline, WallRegion
 from tidemmps.scene.waves import BoussinesqConfig, WaveMaker
 
 __all__ = [
     "SCHEMA_VERSION", "LIST_VARIANTS", "Scene", "DomainConfig", "TimeConfig", "PhysicsConfig", "MPSConfig",
     "OutputConfig", "FluidBox", "FluidPolygon", "FluidRegion", "WallBox", "WallPolygon", "WallPolyline",
-    "WallRegion", "ProbeTable", "DEMConfig", "Block", "BlockRectangle", "BlockPolygon", "BlockRow", "Support",
+    "WallRegion", "ProbeEntry", "DEMConfig", "Block", "BlockRectangle", "BlockPolygon", "BlockRow", "Support",
     "CouplingConfig", "Mound", "BoussinesqConfig", "WaveMaker", "Point", "SceneModel", "SceneValueError",
     "schema_reference_markdown",
 ]
@@ -173,7 +173,7 @@ def _variants(union: object) -> dict[str, type[SceneModel]]:
 LIST_VARIANTS: dict[str, dict[str, type[SceneModel]]] = {
     "fluid": _variants(FluidRegion),
     "wall": _variants(WallRegion),
-    "probe": _variants(ProbeTable),
+    "probe": _variants(ProbeEntry),
     "block": _variants(Block),
     "wave_maker": _variants(WaveMaker),
 }
@@ -196,7 +196,7 @@ class Scene(SceneModel):
     coupling: CouplingConfig = Field(default_factory=CouplingConfig, description="Water-block coupling.")
     fluid: list[FluidRegion] = Field(default_factory=list, description="Regions filled with fluid.")
     wall: list[WallRegion] = Field(default_factory=list, description="Solid walls.")
-    probe: list[ProbeTable] = Field(default_factory=list, description="Measurements recorded at every output frame.")
+    probe: list[ProbeEntry] = Field(default_factory=list, description="Measurements recorded at every output frame.")
     block: list[Block] = Field(default_factory=list, description="Rigid blocks, one per entry.")
     block_row: list[BlockRow] = Field(default_factory=list, description="Rows and layers of equal blocks along a line.")
     support: list[Support] = Field(default_factory=list, description="Fixed rows of support discs for blocks.")
@@ -247,6 +247,10 @@ class Scene(SceneModel):
                 self._check_gauge_position(index, probe)
             else:
                 self._check_probe_position(index, probe)
+            gauge = probe.kind == "water_level" and self.boussinesq is not None
+            if probe.needs_water and not gauge and not has_fluid(self):
+                raise SceneValueError(f"probe[{index}].kind", f"'{probe.kind}' reads the MPS water; the scene has none "
+                                      "([[fluid]] or a filled [[mound]])")
             if probe.needs_blocks and not blocks:
                 raise SceneValueError(f"probe[{index}].kind", f"'{probe.kind}' needs blocks; the scene has none")
             for name in getattr(probe, "blocks", None) or ([probe.block] if hasattr(probe, "block") else []):
@@ -291,13 +295,13 @@ class Scene(SceneModel):
                 raise SceneValueError(f"wave_maker[{index}].x", f"{maker.x:g} must lie on the wave grid "
                                       f"[{waves.x_min:g}, {waves.x_max:g}] outside the sponges")
 
-    def _check_gauge_position(self, index: int, probe: ProbeTable) -> None:
+    def _check_gauge_position(self, index: int, probe) -> None:
         waves = self.boussinesq
         if not waves.x_min <= probe.x <= waves.x_max:
             raise SceneValueError(f"probe[{index}].x", f"{probe.x:g} lies outside the wave grid "
                                   f"[{waves.x_min:g}, {waves.x_max:g}]")
 
-    def _check_probe_position(self, index: int, probe: ProbeTable) -> None:
+    def _check_probe_position(self, index: int, probe) -> None:
         domain = self.domain
         for key, low, high in (
             ("x", domain.x_min, domain.x_max),

@@ -21,7 +21,8 @@ __all__ = ["Clock", "FrameOutput", "HealthCheck", "IterationInterval", "ObserveE
 
 def add_output(sim: Simulation, recorder, frame_interval: float) -> StepStatistics:
     """Send ``recorder`` every step's statistics (in blocks) and a frame every ``frame_interval`` [s] of simulated
-    time, starting at the current time; returns the statistics buffer (flushed by ``sim.finish``)."""
+    time, starting at the current time; returns the statistics buffer. Call ``sim.finish(status)`` before closing
+    the recorder: it hands over the statistics still buffered."""
     statistics = StepStatistics(recorder)
     sim.add_callback(statistics, IterationInterval(1))
     sim.add_callback(FrameOutput(recorder, statistics), TimeInterval(frame_interval))

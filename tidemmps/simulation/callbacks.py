@@ -19,7 +19,11 @@ STATISTICS_BLOCK_STEPS = 200  # step statistics are handed to the recorders in b
 
 
 class HealthCheck:
-    """Stops the run (``SimulationError``) at the first stage whose health report names a problem."""
+    """Stops the run (``SimulationError``) at the first stage whose health report names a problem; checks the start
+    too (a block faster than allowed from the outset)."""
+
+    def start(self, sim) -> None:
+        self(sim)
 
     def __call__(self, sim) -> None:
         for stage in sim.stages:
@@ -74,7 +78,7 @@ class FrameOutput:
 
 
 class RunSummary:
-    """Counts the steps and keeps the mean and maximum of the integer statistics (PPE iterations, contacts)."""
+    """Counts the steps and keeps the mean and maximum of the statistics ``names`` (PPE iterations, contacts)."""
 
     def __init__(self, names: tuple[str, ...]):
         self.names = names

@@ -49,14 +49,13 @@ class Simulation:
         self.time_tolerance = TIME_TOLERANCE_REL * max(1.0, clock.stop)
         self._stop = clock.stop
         self.callbacks: list[tuple[Schedule, object]] = []
+        self._started = False
         self.add_callback(HealthCheck(), IterationInterval(1))
         watchers = [probe for probe in self.probes if probe.events]
         if watchers:
             self.add_callback(ObserveEvents(watchers), IterationInterval(1))
-        integer = tuple(spec.name for spec in self.statistic_specs() if spec.integer)
-        self.summary = RunSummary(integer)
+        self.summary = RunSummary(tuple(spec.name for spec in self.statistic_specs() if spec.summarize))
         self.add_callback(self.summary, IterationInterval(1))
-        self._started = False
 
     # --- what the simulation is made of ---------------------------------------------------------------------
     def stage(self, name: str) -> Stage:
@@ -78,8 +77,11 @@ class Simulation:
         return counts
 
     def add_callback(self, callback, schedule: Schedule) -> None:
-        """Run ``callback(sim)`` whenever ``schedule`` is due, after the callbacks added before it."""
+        """Run ``callback(sim)`` whenever ``schedule`` is due, after the callbacks added before it; added to a run
+        that has started, it starts at the current time."""
         self.callbacks.append((schedule, callback))
+        if self._started:
+            self._start_one(schedule, callback)
 
     def request_stop(self, reason: str) -> None:
         """End the run after the current step (a stop rule's way out); ``reason`` becomes the run's status."""
@@ -127,10 +129,13 @@ class Simulation:
     def _start(self) -> None:
         self._started = True
         for schedule, callback in self.callbacks:
-            if hasattr(callback, "start"):
-                callback.start(self)
-            if schedule.start(self):
-                callback(self)
+            self._start_one(schedule, callback)
+
+    def _start_one(self, schedule: Schedule, callback) -> None:
+        if hasattr(callback, "start"):
+            callback.start(self)
+        if schedule.start(self):
+            callback(self)
 
     def step_view(self) -> dict[str, object]:
         view: dict[str, object] = {}

@@ -4,7 +4,7 @@
   with each tridiagonal solver;
 - one momentum solve at 10⁴ unknowns: LAPACK ``dgttrs`` on the factors (the default), SciPy ``solve_banded``
   (refactoring every call), the serial Taichi Thomas kernel;
-- the offshore grid of the flume template (docs/physics.md §10.2: 30 m at Δx = 5 cm, h₀ = 0.6 m) against the MPS
+- the offshore grid of the flume template (docs/physics.md §10: 30 m at Δx = 5 cm, h₀ = 0.6 m) against the MPS
   step measured in the same run.
 
 Timing starts after warm-up steps (the Taichi kernel compiles on its first call).

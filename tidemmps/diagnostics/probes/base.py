@@ -17,19 +17,19 @@ import numpy as np
 from pydantic import Field
 
 from tidemmps.contract.frames import Event, Snapshot
-from tidemmps.contract.run_info import ProbeSpec
+from tidemmps.contract.run_info import PROBE_NAME_PATTERN, ProbeSpec
 from tidemmps.contract.tables import SceneModel
-
-PROBE_NAME_PATTERN = r"^[A-Za-z0-9_-]+$"
 
 
 class ProbeTable(SceneModel):
     """Keys every probe has: its kind and a name that becomes an HDF5 group and a rerun entity path.
 
-    ``needs_blocks``: the probe reads blocks (the scene must have some; its ``block``/``blocks`` keys name them).
+    ``needs_blocks``: the probe reads blocks (the scene must have some; its ``block``/``blocks`` keys name them);
+    ``needs_water``: it reads the MPS particles (the scene must have water).
     """
 
     needs_blocks: ClassVar[bool] = False
+    needs_water: ClassVar[bool] = False
     kind: str
     name: str = Field(pattern=PROBE_NAME_PATTERN, description="Unique probe name: letters, digits, '_' and '-' only.")
 
@@ -89,6 +89,7 @@ class Probe:
 class PointTable(ProbeTable):
     """Keys of a probe that averages over the particles near a point."""
 
+    needs_water: ClassVar[bool] = True
     x: float = Field(description="Point x [m].")
     z: float = Field(description="Point z [m].")
     radius: float = Field(0.0, ge=0, description="Averaging radius [m]; 0 = 2 l0.")

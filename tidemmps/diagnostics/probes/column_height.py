@@ -3,7 +3,7 @@ from ``z_floor``), e.g. the residual column of a dam break at the wall behind it
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 from pydantic import Field
 
@@ -13,6 +13,8 @@ from tidemmps.diagnostics.probes.water_level import WaterLevelProbe
 
 class ColumnHeightTable(ProbeTable):
     """``[[probe]] kind = "column_height"``: height [m] of the fluid above the floor at x."""
+
+    needs_water: ClassVar[bool] = True
 
     kind: Literal["column_height"] = Field("column_height", description="Probe type.")
     x: float = Field(description="Where the column is measured, e.g. next to a wall [m].")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -13,6 +13,8 @@ from tidemmps.diagnostics.probes.base import Probe, ProbeTable
 
 class FrontTable(ProbeTable):
     """``[[probe]] kind = "front"``: x [m] of the leading edge of the fluid along the floor."""
+
+    needs_water: ClassVar[bool] = True
 
     kind: Literal["front"] = Field("front", description="Probe type.")
     direction: int = Field(1, description="Which way the front runs: +1 (towards +x) or -1.")

@@ -3,7 +3,7 @@ Boussinesq grid in a scene with a wave model (a wave gauge)."""
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -13,7 +13,10 @@ from tidemmps.diagnostics.probes.base import Probe, ProbeTable
 
 
 class WaterLevelTable(ProbeTable):
-    """``[[probe]] kind = "water_level"``: free-surface elevation z [m] at x."""
+    """``[[probe]] kind = "water_level"``: free-surface elevation z [m] at x (a gauge on the Boussinesq grid in a
+    scene with a wave model, which needs no MPS water)."""
+
+    needs_water: ClassVar[bool] = True
 
     kind: Literal["water_level"] = Field("water_level", description="Probe type.")
     x: float = Field(description="Gauge position x [m].")
