@@ -8,17 +8,8 @@ import math
 from tidemmps.contract.kinds import DUMMY, FLUID, WALL
 from tidemmps.mps.lattice_constants import lattice_constants
 from tidemmps.mps.mound_law import mound_drag_coefficient
+from tidemmps.scene import geometry
 from tidemmps.scene.build import check_dem_stability, check_physics
-from tidemmps.scene.geometry import (
-    block_shapes,
-    block_spacing,
-    block_walls,
-    has_blocks,
-    has_fluid,
-    has_waves,
-    particle_set,
-    support_discs,
-)
 from tidemmps.scene.run_info import fluid_height
 from tidemmps.scene.settings import contact_law, coupling_settings, mps_settings
 from tidemmps.scene.wave_model import describe_wave_model
@@ -27,9 +18,9 @@ from tidemmps.scene.wave_model import describe_wave_model
 def describe(scene) -> dict:
     """Particle counts, n0 and λ, Δt with its Courant, viscous and gravity-wave numbers; blocks, coupling, mounds
     and the wave model, each ``None`` when absent."""
-    shapes = block_shapes(scene)
+    shapes = geometry.block_shapes(scene)
     check_physics(scene, shapes)
-    particles = particle_set(scene)
+    particles = geometry.particle_set(scene)
     m, l0 = scene.mps, scene.mps.particle_spacing
     cn, cl = lattice_constants(m.radius_density, l0), lattice_constants(m.radius_laplacian, l0)
     height = fluid_height(particles, l0)
@@ -51,7 +42,7 @@ def describe(scene) -> dict:
         "pressure_solver": m.pressure_solver, "solver_tolerance": m.solver_tolerance,
         "preconditioner": m.preconditioner, "source": m.source,
         "gradient": m.gradient, "gradient_correction": m.gradient_correction,
-        "fluid": has_fluid(scene), "blocks": describe_blocks(scene, shapes), "waves": describe_waves(scene),
+        "fluid": geometry.has_fluid(scene), "blocks": describe_blocks(scene, shapes), "waves": describe_waves(scene),
         "coupling": describe_coupling(scene, shapes),
         "mounds": [{"name": mound.name, "porosity": mound.porosity,
                     "drag_constant_per_m": mound_drag_coefficient(mound.drag_coefficient, mound.porosity, l0)}
@@ -61,7 +52,7 @@ def describe(scene) -> dict:
 
 def describe_coupling(scene, shapes) -> dict | None:
     """Mode, α_b, band width, overlap-drag constant and drag reaction; ``None`` unless water and blocks meet."""
-    if not (has_fluid(scene) and has_blocks(scene)):
+    if not (geometry.has_fluid(scene) and geometry.has_blocks(scene)):
         return None
     c = coupling_settings(scene, [s.name for s in shapes])
     return {"mode": c.mode, "alpha_b": c.alpha_b, "band_width_m": c.band_width, "drag_constant_per_m": c.drag_constant,
@@ -75,8 +66,8 @@ def describe_blocks(scene, shapes) -> dict | None:
     m = min(s.particle_mass for s in shapes)
     kn, eta_n, ks, eta_s = contact_law(scene).constants(m)
     return {"count": len(shapes), "particles": sum(s.particle_count for s in shapes),
-            "supports": len(support_discs(scene)), "wall_segments": len(block_walls(scene)),
-            "spacing_m": block_spacing(scene), "mass_min_kg_per_m": min(s.mass for s in shapes),
+            "supports": len(geometry.support_discs(scene)), "wall_segments": len(geometry.block_walls(scene)),
+            "spacing_m": geometry.block_spacing(scene), "mass_min_kg_per_m": min(s.mass for s in shapes),
             "mass_max_kg_per_m": max(s.mass for s in shapes), "particle_mass_kg_per_m": m,
             "kn": kn, "eta_n": eta_n, "ks": ks, "eta_s": eta_s, "substeps": scene.dem.substeps,
             **check_dem_stability(scene, shapes)}
@@ -84,4 +75,4 @@ def describe_blocks(scene, shapes) -> dict | None:
 
 def describe_waves(scene) -> dict | None:
     """Grid, step and wave makers of the Boussinesq model; ``None`` without one."""
-    return describe_wave_model(scene) if has_waves(scene) else None
+    return describe_wave_model(scene) if geometry.has_waves(scene) else None
