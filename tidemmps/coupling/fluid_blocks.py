@@ -38,6 +38,8 @@ from tidemmps.mps.porous import drag_factor
 from tidemmps.particles.planar import cross, rotate
 from tidemmps.runtime import real_dtype
 
+SLOT_LENGTH = 2.0  # length of a face slot, in water particle spacings l0
+
 
 @ti.data_oriented
 class FluidBlockCoupling(Stage):
@@ -61,14 +63,21 @@ class FluidBlockCoupling(Stage):
         self.face_b = ti.Vector.field(2, float, sum(counts))
         self.face_n = ti.Vector.field(2, float, sum(counts))
         self.face_begin = ti.field(ti.i32, b + 1)
-        self.face_count = ti.field(ti.i32, sum(counts))             # band particles of each face, this step
-        self.face_sums = ti.Vector.field(4, float, sum(counts))     # Σp, Σp t, Σp_foot, Σp_foot t
         self.reach = ti.field(float, b)                  # bounding radius of the outline [m]
         self.face_a.from_numpy(np.concatenate([f[0] for f in faces]).astype(dtype))
         self.face_b.from_numpy(np.concatenate([f[1] for f in faces]).astype(dtype))
         self.face_n.from_numpy(np.concatenate([f[2] for f in faces]).astype(dtype))
         self.face_begin.from_numpy(np.concatenate([[0], np.cumsum(counts)]).astype(np.int32))
         self.reach.from_numpy(np.array([np.linalg.norm(s.outline, axis=1).max() for s in shapes], dtype))
+        # every face cut into slots of about SLOT_LENGTH l0 (the unit the band is averaged over)
+        lengths = np.concatenate([np.linalg.norm(f[1] - f[0], axis=1) for f in faces])
+        slots = np.maximum(1, np.rint(lengths / (SLOT_LENGTH * settings.fluid_spacing))).astype(np.int32)
+        self.slot_begin = ti.field(ti.i32, len(slots) + 1)
+        self.slot_begin.from_numpy(np.concatenate([[0], np.cumsum(slots)]).astype(np.int32))
+        self.slot_count = ti.field(ti.i32, int(slots.sum()))          # band particles of each slot, this step
+        self.slot_sums = ti.Vector.field(4, float, int(slots.sum()))  # Σp, Σp t, Σp_foot, Σp_foot t
+        self.head_sums = ti.Vector.field(5, float, b)  # per block: Σ1, Σx, Σx², Σh, Σx h over its band (x from r_G)
+        self.filled = ti.field(ti.i32, b)              # slots of the block filled from its head fit, this step
         # per block, per step
         self.force_paper = ti.Vector.field(2, float, b)      # band sum with the sampled pressure [N/m]
         self.torque_paper = ti.field(float, b)
@@ -94,7 +103,7 @@ class FluidBlockCoupling(Stage):
         s = self.settings
         _integrate_band_pressure(self.fluid.state, self.blocks.fields, self, s.band_width, s.density * s.gravity,
                                  s.highlight_block)
-        _sum_face_forces(self.blocks.fields, self)
+        _sum_face_forces(self.blocks.fields, self, s.density * s.gravity, s.fluid_spacing, 0.5 * s.band_width)
         _hold_fluid_load(self.blocks.fields, self, s.alpha_b, self.paper_mode, int(s.drag_reaction))
 
     def check_health(self) -> Health:
@@ -187,13 +196,16 @@ def inside_outline(cp, b, q) -> ti.i32:
 @ti.kernel
 def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.template(), band: float,
                              rho_g: float, highlight: ti.i32):
-    """Per face: the count of band particles and the sums of p and p·t (sampled, and extrapolated to the foot),
-    t the foot's position along the face (0 at A, 1 at B)."""
+    """Per face slot: the count of band particles and the sums of p and p·t (sampled, and extrapolated to the
+    foot), t the foot's position along the face (0 at A, 1 at B); per block, the sums of the head fit."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for face in range(cp.face_a.shape[0]):
-        cp.face_count[face] = 0
-        cp.face_sums[face] = ti.Vector([0.0, 0.0, 0.0, 0.0])
-    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)  # per-face sums in a fixed order: reproducible runs
+    for slot in range(cp.slot_count.shape[0]):
+        cp.slot_count[slot] = 0
+        cp.slot_sums[slot] = ti.Vector([0.0, 0.0, 0.0, 0.0])
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
+    for b in range(cp.block_count):
+        cp.head_sums[b] = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])
+    ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)  # per-slot sums in a fixed order: reproducible runs
     for i in range(state.count):
         cp.highlight[i] = 0
         if state.kind[i] == FLUID:
@@ -223,34 +235,73 @@ def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.temp
                             # the foot lies s below the particle along −n: p + ρ g⃗·(ξ − r) = p + ρ g s n_z (world)
                             n_z = rotate(cp.face_n[chosen], cs, sn)[1]
                             p_foot = p + rho_g * best * n_z
-                            cp.face_count[chosen] += 1
-                            cp.face_sums[chosen] += ti.Vector([p, p * along, p_foot, p_foot * along])
+                            first = cp.slot_begin[chosen]
+                            slots = cp.slot_begin[chosen + 1] - first
+                            slot = first + ti.min(ti.cast(along * slots, ti.i32), slots - 1)
+                            cp.slot_count[slot] += 1
+                            cp.slot_sums[slot] += ti.Vector([p, p * along, p_foot, p_foot * along])
+                            head = xi[1] + p / rho_g  # piezometric head z + p/(ρ g) [m]
+                            cp.head_sums[b] += ti.Vector([1.0, rel[0], rel[0] ** 2, head, rel[0] * head])
                             if b == highlight:
                                 cp.highlight[i] = 1
 
 
+@ti.func
+def head_fit(sums, spacing: float):
+    """(H₀, H_x): the least-squares plane h = H₀ + H_x (x − x_G) through the band's heads; H_x = 0 when the band's
+    horizontal spread is under one spacing (a level cannot be told from a slope)."""
+    count = ti.max(sums[0], 1.0)
+    mean_x, mean_h = sums[1] / count, sums[3] / count
+    spread = sums[2] / count - mean_x**2
+    slope = 0.0
+    if spread > spacing**2:
+        slope = (sums[4] / count - mean_x * mean_h) / spread
+    return mean_h - slope * mean_x, slope
+
+
 @ti.kernel
-def _sum_face_forces(d: ti.template(), cp: ti.template()):
-    """Per block, from the face sums: F = −n L ⟨p⟩, the face length times the band-mean pressure (sampled for
-    ``paper``, extrapolated to the feet for ``consistent``); torques from the foot positions A + t (B − A) about
-    the centroid (computed in the body frame; a 2-D cross product is invariant under rotation)."""
+def _sum_face_forces(d: ti.template(), cp: ti.template(), rho_g: float, spacing: float, paper_depth: float):
+    """Per block, from the slot sums: each slot carries L/S of its face with the band-mean pressure of its
+    particles (sampled for ``paper``, extrapolated to the feet for ``consistent``), the torque from the foot
+    positions A + t (B − A) about the centroid. A slot without band water (against a wall, a support, another
+    block, or out of the water) takes the hydrostatic pressure of the block's head fit at the slot's centre,
+    max(ρ g (H(x) − z), 0); for ``paper`` evaluated ``paper_depth`` = r_elb/2 outside the face, where the band
+    means of a full band sit. Sums in the body frame (a 2-D cross product is invariant under rotation)."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(cp.block_count):
         cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
         force_paper, force_cons = ti.Vector([0.0, 0.0]), ti.Vector([0.0, 0.0])
         torque_paper, torque_cons = 0.0, 0.0
+        wet = cp.head_sums[b][0] > 0.0
+        level, slope = head_fit(cp.head_sums[b], spacing)
+        filled = 0
         for face in range(cp.face_begin[b], cp.face_begin[b + 1]):
-            count = cp.face_count[face]
-            if count > 0:
-                a, e, n = cp.face_a[face], cp.face_b[face], cp.face_n[face]
-                sums = cp.face_sums[face]
-                lever_a = cross(a, n)
-                lever_e = cross(e - a, n)
-                weight = (e - a).norm() / count                      # face length per band particle
-                force_paper += -weight * sums[0] * n
-                torque_paper += -weight * (sums[0] * lever_a + sums[1] * lever_e)
-                force_cons += -weight * sums[2] * n
-                torque_cons += -weight * (sums[2] * lever_a + sums[3] * lever_e)
+            a, e, n = cp.face_a[face], cp.face_b[face], cp.face_n[face]
+            lever_a = cross(a, n)
+            lever_e = cross(e - a, n)
+            first = cp.slot_begin[face]
+            slots = cp.slot_begin[face + 1] - first
+            share = (e - a).norm() / slots  # face length per slot
+            for k in range(slots):
+                count = cp.slot_count[first + k]
+                sums = cp.slot_sums[first + k]
+                if count == 0 and wet:
+                    along = (k + 0.5) / slots
+                    centre = rotate(a + along * (e - a), cs, sn)   # from r_G, world
+                    normal_z = rotate(n, cs, sn)[1]
+                    head = level + slope * centre[0]
+                    p_cons = rho_g * ti.max(head - d.pos[b][1] - centre[1], 0.0)
+                    p_paper = rho_g * ti.max(head - d.pos[b][1] - centre[1] - paper_depth * normal_z, 0.0)
+                    sums = ti.Vector([p_paper, p_paper * along, p_cons, p_cons * along])
+                    count = 1
+                    filled += 1
+                if count > 0:
+                    weight = share / count  # face length per band particle
+                    force_paper += -weight * sums[0] * n
+                    torque_paper += -weight * (sums[0] * lever_a + sums[1] * lever_e)
+                    force_cons += -weight * sums[2] * n
+                    torque_cons += -weight * (sums[2] * lever_a + sums[3] * lever_e)
+        cp.filled[b] = filled
         cp.force_paper[b] = rotate(force_paper, cs, sn)
         cp.force_consistent[b] = rotate(force_cons, cs, sn)
         cp.torque_paper[b] = torque_paper
