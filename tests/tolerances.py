@@ -51,6 +51,7 @@ MOMENTUM_CONSERVATION_REL = 1e-9
 # A flat drop of a symmetric block: spin only from round-off in the force sums (parallel atomic adds in changing
 # order), amplified by the rocking mode of the contact springs. Relative to v_impact / (half the block width).
 SYMMETRIC_SPIN_REL = 1e-8
+IMPACT_OVERLAP_REL = 1e-3  # the impact ODE (solve_ivp, rtol 1e-9) against v*/ω, its closed form when undamped
 
 # --- blocks in water, permeable mound (issue 4) ---------------------------------------------------------------
 BUOYANCY_CONSISTENT_REL = 0.02  # issue 4: F_z of a fixed submerged block = ρ g V, consistent mode

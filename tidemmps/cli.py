@@ -39,7 +39,10 @@ def parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scene and record it (run.h5, run.rrd, run.json)")
     _scene_arguments(run, optional=True)
     _runtime_arguments(run)
-    run.add_argument("--out", type=Path, help="output folder (default: a new folder under recordings/)")
+    run.add_argument("--out", type=Path, help="output folder (default: a new folder under recordings/); refused if "
+                     "it holds a run already, unless --overwrite")
+    run.add_argument("--overwrite", action="store_true", help="replace the run files (run.h5, run.rrd, run.json, "
+                     "scene.resolved.toml) of an earlier run in --out")
     run.add_argument("--live", action="store_true", help="also stream to a rerun viewer on 127.0.0.1:9876")
     run.add_argument("--quiet", action="store_true", help="no progress output")
     check = sub.add_parser("check", help="validate a scene and print what it would build, without running it")

@@ -47,10 +47,12 @@ def print_fluid(info: dict) -> None:
 
 
 def print_blocks(b: dict) -> None:
+    basis = "particle mass" if b["stiffness"] == "particle" else "block law, contact mass against a wall"
+    solid = f"; solid to the water: {', '.join(b['solid'])}" if b["solid"] else ""
     print(f"  blocks: {b['count']} ({b['particles']} particles, d0 = {b['spacing_m']:.4g} m), "
           f"{b['supports']} support discs, {b['wall_segments']} wall segments; "
-          f"mass {b['mass_min_kg_per_m']:.4g}-{b['mass_max_kg_per_m']:.4g} kg/m")
-    print(f"  contacts (particle mass {b['particle_mass_kg_per_m']:.4g} kg/m): k_n = {b['kn']:.4g} N/m^2, "
+          f"mass {b['mass_min_kg_per_m']:.4g}-{b['mass_max_kg_per_m']:.4g} kg/m{solid}")
+    print(f"  contacts ({basis} {b['law_mass_kg_per_m']:.4g} kg/m): k_n = {b['kn']:.4g} N/m^2, "
           f"eta_n = {b['eta_n']:.4g} N s/m^2, k_s = {b['ks']:.4g} N/m^2, eta_s = {b['eta_s']:.4g} N s/m^2")
     print(f"  dt_DEM = {b['dt_dem_s']:.3g} s ({b['substeps']} sub-steps); critical step "
           f"{b['critical_dt_s']:.3g} s ({b['critical_contact']} contacts)")

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from tidemmps import runtime
-from tidemmps.errors import SimulationError
-from tidemmps.recorders import open_recorders
+from tidemmps.errors import SceneError, SimulationError
+from tidemmps.recorders import HDF5_FILE_NAME, RERUN_FILE_NAME, open_recorders
 from tidemmps.scene import load_scene, scene_path, write_resolved
 from tidemmps.scene.build import build_simulation
 from tidemmps.scene.geometry import particle_set
@@ -25,6 +25,7 @@ from tidemmps.simulation import IterationInterval, ProgressReport, add_output
 from tidemmps.version import __version__
 
 RECORDINGS = Path("recordings")
+RUN_FILES = ("run.json", HDF5_FILE_NAME, RERUN_FILE_NAME, "scene.resolved.toml")  # what a run writes
 
 
 def git_commit() -> str:
@@ -61,16 +62,29 @@ def default_out_dir(scene_name: str) -> Path:
     return path
 
 
+def prepare_out_dir(out_dir: Path, overwrite: bool) -> None:
+    """Create ``out_dir``; refuse (SceneError on ``--out``) one that holds an earlier run unless ``overwrite``, which
+    removes that run's files first (nothing else in the folder)."""
+    earlier = [out_dir / name for name in RUN_FILES if (out_dir / name).exists()]
+    if earlier and not overwrite:
+        raise SceneError(str(out_dir), "--out", f"holds a run already ({earlier[0].name}): choose another folder or "
+                         "pass --overwrite")
+    for path in earlier:
+        path.unlink()
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+
 def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progress: bool = True,
-              arch: str = "cpu", precision: str = "f64", threads: int = 0) -> dict:
-    """Run ``scene`` into ``out_dir`` and return the summary written to ``run.json``.
+              arch: str = "cpu", precision: str = "f64", threads: int = 0, overwrite: bool = False) -> dict:
+    """Run ``scene`` into ``out_dir`` and return the summary written to ``run.json``; an ``out_dir`` holding an
+    earlier run is refused unless ``overwrite``.
 
     A ``SimulationError`` (or any other error) ends the run with status "failed: …" (files closed, summary
     written) and is re-raised; Ctrl-C with "interrupted"; a stop rule ends it with status "stopped: …".
     """
     plan = run_settings(scene)
     out_dir = Path(out_dir) if out_dir is not None else default_out_dir(plan.name)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    prepare_out_dir(out_dir, overwrite)
     write_resolved(scene, out_dir / "scene.resolved.toml")
     config = runtime.init(arch, precision, threads)
     particles = particle_set(scene)
@@ -115,7 +129,7 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
 def command(args) -> int:
     scene = load_scene(scene_path(args.scene), args.overrides)
     summary = run_scene(scene, args.out, live=args.live, progress=not args.quiet, arch=args.arch,
-                        precision=args.precision, threads=args.threads)
+                        precision=args.precision, threads=args.threads, overwrite=args.overwrite)
     print(f"{summary['status']}: {summary['steps']} steps, {summary['sim_time_s']:.4g} s simulated in "
           f"{summary['wall_time_s']:.1f} s; recording in {summary['out_dir']}")
     return 0

@@ -59,6 +59,9 @@ class FluidBlockCoupling(Stage):
         b, n = len(shapes), fluid.state.count
         dtype = real_dtype()
         self.block_count = b
+        self.dem = blocks.fields
+        self.porous = ti.field(ti.i32, b)  # 1: water flows through the block (against the overlap drag); 0: solid
+        self.porous.from_numpy(np.array([0 if s.solid else 1 for s in shapes], np.int32))
         self.face_a = ti.Vector.field(2, float, sum(counts))
         self.face_b = ti.Vector.field(2, float, sum(counts))
         self.face_n = ti.Vector.field(2, float, sum(counts))
@@ -135,9 +138,11 @@ Nearest = ti.types.struct(r2=float, index=ti.i32)
 
 
 @ti.func
-def _visit_nearest_block_particle(d: ti.template(), point, i, k, found):
-    """The nearest block particle so far, its squared distance (supports are not block particles)."""
-    if k < d.particle_count:
+def _visit_nearest_block_particle(cp: ti.template(), point, i, k, found):
+    """The nearest particle of a porous block so far, its squared distance (supports are not block particles; solid
+    blocks are walls to the water)."""
+    d = cp.dem
+    if k < d.particle_count and cp.porous[d.owner[k]]:
         r2 = (d.x[k] - point).dot(d.x[k] - point)
         if r2 < found.r2:
             found = Nearest(r2=r2, index=k)
@@ -156,7 +161,7 @@ def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.templa
         cp.dv[i] = ti.Vector([0.0, 0.0])
         if state.kind[i] == FLUID:
             xi = state.x[i]
-            nearest = cells.fold_stencil(xi, _visit_nearest_block_particle, d, i,
+            nearest = cells.fold_stencil(xi, _visit_nearest_block_particle, cp, i,
                                          Nearest(r2=reach * reach, index=-1)).index
             if nearest >= 0:
                 b = d.owner[nearest]

@@ -23,6 +23,7 @@ DEMConstants = ti.types.struct(
     reference_dt=float,  # Δt_ref of the spring/dashpot formulas [s]
     friction=float,      # Coulomb μ; < 0: no cap
     incremental=ti.i32,  # 1: e_n accumulates k_n Δζ_n; 0: e_n = k_n × overlap
+    block_mass=ti.i32,   # 1: the constants scale with the blocks' contact mass ("block" law); 0: the particle's
     block_count=ti.i32,
     particle_count=ti.i32,
     support_count=ti.i32,
@@ -46,6 +47,8 @@ class DEMFields:
         self.mass = ti.field(float, b)                   # M [kg/m]
         self.inertia = ti.field(float, b)                # I [kg m²/m]
         self.movable = ti.field(ti.i32, b)               # 0: fixed block
+        self.corner_mass = ti.field(float, b)            # M* = M / (1 + r²/k_g²) at the farthest particle [kg/m]
+        self.inverse_mass = ti.field(float, b)           # 1/M*, 0 for a fixed block (the "block" contact law) [m/kg]
         self.force_ext = ti.Vector.field(2, float, b)    # held external force (fluid), [N/m]
         self.torque_ext = ti.field(float, b)             # held external torque [N m/m]
         self.force_contact = ti.Vector.field(2, float, b)  # contact force of the last sub-step [N/m]

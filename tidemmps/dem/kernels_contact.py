@@ -96,6 +96,23 @@ def resolve_contact(f, c, cur: ti.i32, k: ti.i32, slot: ti.i32, partner: ti.i32,
 
 
 @ti.func
+def law_mass(f, c, b: ti.i32, partner: ti.i32, particle_mass: float) -> float:
+    """The mass the contact constants scale with: ``particle_mass`` for the particle law; for the block law the
+    contact mass 1 / (1/M*_b + 1/M*_partner) of block b and its ``partner`` block (−1: a wall or a support disc;
+    a fixed block counts as infinitely heavy; M*_b when neither moves), M* the effective mass at a block's corner.
+    Host twin: ``contact_law.contact_mass``."""
+    mass = particle_mass
+    if c.block_mass:
+        inverse = f.inverse_mass[b]
+        if partner >= 0:
+            inverse += f.inverse_mass[partner]
+        mass = f.corner_mass[b]
+        if inverse > 0.0:
+            mass = 1.0 / inverse
+    return mass
+
+
+@ti.func
 def particle_contacts(f, c, cur: ti.i32, k: ti.i32, dt: float, slot: ti.i32) -> ti.i32:
     """The contacts of block particle k with the particles of other blocks and the support discs (its candidates);
     returns the next free history slot."""
@@ -111,12 +128,14 @@ def particle_contacts(f, c, cur: ti.i32, k: ti.i32, dt: float, slot: ti.i32) -> 
             point = xk + 0.5 * dist * n
             v_rel = point_velocity(f, b, point)
             mass = mk
+            bl = -1
             if l < f.particle_count:
                 bl = f.owner[l]
                 v_rel -= point_velocity(f, bl, point)
                 ml = f.particle_mass[l]
                 mass = 2.0 * mk * ml / (mk + ml)
-            slot = resolve_contact(f, c, cur, k, slot, l, n, c.d0 - dist, c.d0, point, v_rel, mass, dt)
+            slot = resolve_contact(f, c, cur, k, slot, l, n, c.d0 - dist, c.d0, point, v_rel,
+                                   law_mass(f, c, b, bl, mass), dt)
     return slot
 
 
@@ -136,7 +155,7 @@ def wall_contacts(f, c, cur: ti.i32, k: ti.i32, dt: float, slot: ti.i32) -> ti.i
             n = d / dist
             slot = resolve_contact(f, c, cur, k, slot, f.particle_count + c.support_count + g, n,
                                    0.5 * c.d0 - dist, 0.5 * c.d0, foot, point_velocity(f, b, foot),
-                                   f.particle_mass[k], dt)
+                                   law_mass(f, c, b, -1, f.particle_mass[k]), dt)
     return slot
 
 

@@ -20,6 +20,7 @@ class DEMSettings:
     max_overlap: float               # [fraction of the contact reach]
     courant: float                   # max |u| Δt / d0 [-]
     bounds: tuple[float, float, float, float]  # domain [m]
+    design: tuple[float, float, float, float]  # the block law's design_speed, design_overlap, damping_ratio, shear_ratio
 
     def stable_dt(self, max_speed: float) -> float:
         """Δt ≤ C d0 / max|u| over the block particles (Courant on the block lattice) [s]."""

@@ -23,6 +23,7 @@ from tidemmps.contract.frames import BlockPose, BlockState
 from tidemmps.contract.run_info import StatisticSpec
 from tidemmps.contract.stage import Health, Stage
 from tidemmps.dem import kernels_contact as K
+from tidemmps.dem.contact_law import ContactBody, overlap_advice
 from tidemmps.dem.fields import CANDIDATE_SLOTS, HISTORY_SLOTS, SERIAL_PARTICLE_LIMIT, DEMFields
 from tidemmps.dem.settings import DEMSettings
 from tidemmps.errors import SimulationError
@@ -31,6 +32,7 @@ from tidemmps.particles.cell_list import CellList
 from tidemmps.runtime import real_dtype
 
 SKIN = 0.5  # Verlet skin [d0]
+IMPACT_MEMORY = 20  # outer steps whose block speeds the overlap guard takes the impact speed from
 
 
 STATISTICS = (StatisticSpec("block_max_speed", "m/s"), StatisticSpec("contact_count", "1", integer=True, summarize=True),
@@ -64,6 +66,9 @@ class DEMSolver(Stage):
                               CANDIDATE_SLOTS)
         self.serial = bool(runtime.LIGHT_LOOPS_SERIAL and p <= SERIAL_PARTICLE_LIMIT)
         self.cur = 0
+        self._bodies = [ContactBody.of(s) for s in shapes]
+        self._recent_speed: list[np.ndarray] = []  # the blocks' speeds over the last IMPACT_MEMORY steps [m/s]
+        self._dt = 0.0
         self.neighbor_builds = 0
         self.steps = 0
         self._build_pose = None
@@ -82,6 +87,7 @@ class DEMSolver(Stage):
         c[None].reference_dt = law.reference_dt
         c[None].friction = -1.0 if law.friction is None else law.friction
         c[None].incremental = int(law.normal_spring == "incremental")
+        c[None].block_mass = int(law.stiffness == "block")
         c[None].block_count, c[None].particle_count = f.block_count, f.particle_count
         c[None].support_count, c[None].segment_count = f.support_count, f.segment_count
         f.pos.from_numpy(np.array([b.center for b in shapes], dtype))
@@ -92,6 +98,9 @@ class DEMSolver(Stage):
         f.mass.from_numpy(np.array([b.mass for b in shapes], dtype))
         f.inertia.from_numpy(np.array([b.inertia for b in shapes], dtype))
         f.movable.from_numpy(np.array([0 if h else 1 for h in held], np.int32))
+        corner = np.array([ContactBody.of(b).corner_mass for b in shapes])
+        f.corner_mass.from_numpy(corner.astype(dtype))
+        f.inverse_mass.from_numpy(np.array([0.0 if b.fixed else 1.0 / m for b, m in zip(shapes, corner)], dtype))
         self._pending_release = {k: b.release_time for k, b in enumerate(shapes) if not b.fixed and b.release_time > 0}
         f.offset.from_numpy(np.concatenate([b.offsets for b in shapes]).astype(dtype))
         owner = np.concatenate([np.full(b.particle_count, i, np.int32) for i, b in enumerate(shapes)]
@@ -120,7 +129,7 @@ class DEMSolver(Stage):
             raise SimulationError(
                 f"DEM candidate list overflow: a block particle has {overflow} partners within "
                 f"{self.list_radius:.4g} m (capacity {CANDIDATE_SLOTS}); blocks are interpenetrating — "
-                "raise dem.substeps or dem.alpha_kn")
+                f"raise dem.substeps or {self._stiffness_key}")
         self._build_pose = self.pose
         self.neighbor_builds += 1
 
@@ -151,6 +160,7 @@ class DEMSolver(Stage):
             self.release(time)
         self._ensure_candidates(dt)
         K.reset_max_overlap(f)
+        self._dt = dt
         h = dt / self.settings.substeps
         for _ in range(self.settings.substeps):
             K.substep(f, self.serial, self.cur, h)
@@ -166,6 +176,7 @@ class DEMSolver(Stage):
         self.pose = (table[:, 0:2], table[:, 2])
         self._velocity = (table[:, 3:5], table[:, 5])
         speed = np.linalg.norm(table[:, 3:5], axis=1) + self._radius * np.abs(table[:, 5])
+        self._recent_speed = [*self._recent_speed[1 - IMPACT_MEMORY:], speed]
         return {"table": table, "speed": speed, "health": self._health(table, speed)}
 
     def _health(self, table: np.ndarray, speed: np.ndarray) -> Health:
@@ -183,19 +194,28 @@ class DEMSolver(Stage):
             return Health(float(speed[fastest]),
                           f"block '{self.names[fastest]}' moves at {speed[fastest]:.3g} m/s (> dem.max_speed = "
                           f"{s.max_speed:g}) {where}, at x={position[fastest, 0]:.4g} m, z={position[fastest, 1]:.4g} "
-                          "m; the contacts are unstable: raise dem.substeps or lower dem.alpha_kn")
+                          f"m; the contacts are unstable: raise dem.substeps or lower {self._stiffness_key}")
         deepest = int(np.argmax(overlap))
         if overlap[deepest] > s.max_overlap:
+            impact = float(np.max(self._recent_speed, axis=0)[deepest])
+            target = 0.5 * s.max_overlap * 0.5 * s.particle_spacing  # half the limit, of the wall contact's reach
+            advice = overlap_advice(s.law, self._bodies[deepest], impact, target, self._dt,
+                                    s.design)
             return Health(float(speed.max()),
                           f"block '{self.names[deepest]}' overlaps a partner by {overlap[deepest]:.3g} of the contact "
                           f"reach (> dem.max_overlap = {s.max_overlap:g}) {where}, at x={position[deepest, 0]:.4g} m, "
-                          f"z={position[deepest, 1]:.4g} m; the springs are too soft for the impact: raise "
-                          "dem.alpha_kn (and dem.substeps if the check asks)")
+                          f"z={position[deepest, 1]:.4g} m, having moved at up to {impact:.3g} m/s: the springs are "
+                          f"too soft for that impact; {advice}")
         if overflow:
             return Health(float(speed.max()),
                           f"a block particle has {overflow} simultaneous contacts (capacity {HISTORY_SLOTS}) {where}; "
-                          "blocks are interpenetrating: raise dem.alpha_kn or dem.substeps")
+                          f"blocks are interpenetrating: raise dem.substeps or {self._stiffness_key}")
         return Health(float(speed.max()))
+
+    @property
+    def _stiffness_key(self) -> str:
+        """The key that sets the normal spring: dem.design_speed (block law) or dem.alpha_kn (particle law)."""
+        return "dem.design_speed" if self.settings.law.stiffness == "block" else "dem.alpha_kn"
 
     # --- the stage's reports ------------------------------------------------------------------------------
     def check_health(self) -> Health:

@@ -43,6 +43,7 @@ class BlockShape:
     angular_velocity: float
     fixed: bool
     release_time: float  # [s] held in place until then
+    solid: bool = False  # fixed and solid to the water (an MPS wall); else porous
 
     @property
     def particle_count(self) -> int:
@@ -89,7 +90,7 @@ def whole_spacings(length: float, spacing: float) -> int | None:
 
 def rectangle_shape(name: str, center, width: float, height: float, angle: float, spacing: float, *,
                     density: float, velocity, angular_velocity: float, fixed: bool,
-                    release_time: float) -> BlockShape:
+                    release_time: float, solid: bool = False) -> BlockShape:
     """A ``width`` × ``height`` rectangle of particles (sides whole multiples of ``spacing``), centroid at ``center``."""
     nx, nz = whole_spacings(width, spacing), whole_spacings(height, spacing)
     if nx is None or nz is None:
@@ -100,11 +101,11 @@ def rectangle_shape(name: str, center, width: float, height: float, angle: float
     w, h = 0.5 * nx * spacing, 0.5 * nz * spacing
     outline = np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
     return BlockShape(name, offsets, outline, spacing, density, np.asarray(center, float), float(angle),
-                      np.asarray(velocity, float), float(angular_velocity), fixed, release_time)
+                      np.asarray(velocity, float), float(angular_velocity), fixed, release_time, solid)
 
 
 def polygon_shape(name: str, points, angle: float, spacing: float, *, density: float, velocity,
-                  angular_velocity: float, fixed: bool, release_time: float) -> BlockShape:
+                  angular_velocity: float, fixed: bool, release_time: float, solid: bool = False) -> BlockShape:
     """Lattice sites (i + ½) d0 from the outline's lower-left corner that lie inside ``points``, rotated by ``angle``
     about their centroid."""
     points = np.asarray(points, float)
@@ -117,12 +118,12 @@ def polygon_shape(name: str, points, angle: float, spacing: float, *, density: f
         raise ValueError(f"block {name!r}: the outline holds no particle at d0 = {spacing:g} m")
     centroid = sites.mean(axis=0)
     return BlockShape(name, sites - centroid, points - centroid, spacing, density, centroid, float(angle),
-                      np.asarray(velocity, float), float(angular_velocity), fixed, release_time)
+                      np.asarray(velocity, float), float(angular_velocity), fixed, release_time, solid)
 
 
 def row_shapes(name: str, start, end, width: float, height: float, spacing: float, *, count: int, gap: float,
                offset: float, clearance: float, layers: int, stagger: bool, density: float, velocity,
-               angular_velocity: float, fixed: bool, release_time: float) -> list[BlockShape]:
+               angular_velocity: float, fixed: bool, release_time: float, solid: bool = False) -> list[BlockShape]:
     """Equal ``width`` × ``height`` rectangles side by side on the line ``start`` → ``end`` [m], resting on its left
     side, layer by layer (``count`` per layer, 0 = as many as fit; ``gap`` between blocks, the first ``offset``
     from start, the first layer ``clearance`` off the line). Block ``i`` of layer ``j`` is ``<name>_<j>_<i>``.
@@ -151,7 +152,7 @@ def row_shapes(name: str, start, end, width: float, height: float, spacing: floa
             center = start + along * tangent + across * normal
             shapes_.append(rectangle_shape(
                 f"{name}_{layer}_{index}", center, width, height, angle, spacing, density=density, velocity=velocity,
-                angular_velocity=angular_velocity, fixed=fixed, release_time=release_time))
+                angular_velocity=angular_velocity, fixed=fixed, release_time=release_time, solid=solid))
     return shapes_
 
 

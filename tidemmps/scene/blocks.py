@@ -26,6 +26,18 @@ class DEMConfig(SceneModel):
     particle_spacing: float = Field(
         0.0, ge=0, description="d0 [m], the lattice spacing of block particles (contact diameter); 0 = mps.particle_spacing.")
     substeps: int = Field(10, ge=1, le=1000, description="DEM sub-steps per outer (MPS) step: dt_DEM = dt / substeps [-].")
+    stiffness: Literal["particle", "block"] = Field(
+        "particle", description="Contact law: 'particle' (paper): constants from the alpha_* keys times the particle "
+        "mass, softer as d0 shrinks; 'block': from the design_* keys and the blocks' contact mass, the impact overlap a "
+        "fixed fraction of d0 at any resolution (the alpha_* keys are then unused).")
+    design_speed: float = Field(
+        1.0, gt=0, description="'block' law: the impact speed [m/s] the springs are designed to stop within "
+        "design_overlap x d0.")
+    design_overlap: float = Field(
+        0.05, gt=0, lt=0.5, description="'block' law: overlap on a design impact, as a fraction of d0 [-].")
+    damping_ratio: float = Field(
+        0.5, ge=0, description="'block' law: damping ratio zeta of one contact on the contact mass [-].")
+    shear_ratio: float = Field(0.5, gt=0, le=20, description="'block' law: shear spring over normal spring k_s / k_n [-].")
     alpha_kn: float = Field(0.1, gt=0, description="Normal spring k_n = alpha_kn m / dt_ref^2 (m: particle mass) [-].")
     alpha_cn: float = Field(5.0, ge=0, description="Normal dashpot eta_n = alpha_cn m / dt_ref [-].")
     alpha_ks: float = Field(2.0, ge=0, description="Shear spring k_s = alpha_ks m / dt_ref^2 [-].")
@@ -51,6 +63,9 @@ class _BlockBody(SceneModel):
     fixed: bool = Field(False, description="Held in place (still feels and exerts contact forces).")
     release_time: float = Field(
         0.0, ge=0, description="Held in place until this time [s], e.g. while the water settles; 0 = free from the start.")
+    solid: bool = Field(
+        False, description="Fixed blocks only: solid to the water, its outline an MPS wall (a caisson, an obstacle, a "
+        "toe block); unset = porous like every block (water flows through against the overlap drag).")
 
 
 class BlockRectangle(_BlockBody):

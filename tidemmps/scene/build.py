@@ -14,7 +14,7 @@ import numpy as np
 
 from tidemmps.contract.particles import ParticleSet
 from tidemmps.coupling.outlines import is_convex
-from tidemmps.dem.contact_law import stability_limits
+from tidemmps.dem.contact_law import ContactBody, stability_limits
 from tidemmps.diagnostics.probes import ProbeContext, build_probe
 from tidemmps.errors import SceneError
 from tidemmps.geometry.blocks import BlockShape
@@ -48,15 +48,18 @@ def check_dem_stability(scene, shapes: list[BlockShape]) -> dict:
     """Refuse (SceneError on ``dem.substeps``) a DEM sub-step above the critical step of any contact kind; return
     the margin for ``tidemmps check``."""
     dt_dem = scene.time.dt / scene.dem.substeps
-    limits = stability_limits(contact_law(scene), [s.particle_mass for s in shapes], block_pairs=len(shapes) > 1)
+    law = contact_law(scene)
+    limits = stability_limits(law, [ContactBody.of(s) for s in shapes], block_pairs=len(shapes) > 1)
     worst = min(limits, key=lambda limit: limit.critical_dt)
     if dt_dem > worst.critical_dt:
         needed = math.ceil(scene.time.dt / worst.critical_dt)
+        softer = ("dem.design_speed or dem.damping_ratio, or raise dem.design_overlap" if law.stiffness == "block"
+                  else f"dem.alpha_k{worst.component[0]} or dem.alpha_c{worst.component[0]}")
         raise SceneError(
             scene.source_path, "dem.substeps",
             f"dt_DEM = time.dt / dem.substeps = {dt_dem:.3g} s exceeds the critical step {worst.critical_dt:.3g} s "
             f"of {worst.pair} {worst.component} contacts; raise dem.substeps to at least {needed} "
-            f"(or lower time.dt, dem.alpha_k{worst.component[0]} or dem.alpha_c{worst.component[0]})")
+            f"(or lower time.dt, {softer})")
     return {"dt_dem_s": dt_dem, "critical_dt_s": worst.critical_dt, "critical_contact": f"{worst.pair} {worst.component}"}
 
 

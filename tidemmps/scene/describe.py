@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from tidemmps.contract.kinds import DUMMY, FLUID, WALL
+from tidemmps.dem.contact_law import ContactBody, contact_mass
 from tidemmps.mps.lattice_constants import lattice_constants
 from tidemmps.mps.mound_law import mound_drag_coefficient
 from tidemmps.scene import geometry
@@ -60,17 +61,20 @@ def describe_coupling(scene, shapes) -> dict | None:
 
 
 def describe_blocks(scene, shapes) -> dict | None:
-    """Block counts, masses, contact constants and the DEM stability margin; ``None`` without blocks."""
+    """Block counts, masses, the contact law and its constants against a wall (for the lightest block) and the DEM
+    stability margin; ``None`` without blocks."""
     if not shapes:
         return None
-    m = min(s.particle_mass for s in shapes)
-    kn, eta_n, ks, eta_s = contact_law(scene).constants(m)
+    law = contact_law(scene)
+    lightest = ContactBody.of(min(shapes, key=lambda s: (s.mass, s.particle_mass)))
+    kn, eta_n, ks, eta_s = law.constants(contact_mass(law, lightest, None))
     return {"count": len(shapes), "particles": sum(s.particle_count for s in shapes),
             "supports": len(geometry.support_discs(scene)), "wall_segments": len(geometry.block_walls(scene)),
+            "solid": [s.name for s in shapes if s.solid],
             "spacing_m": geometry.block_spacing(scene), "mass_min_kg_per_m": min(s.mass for s in shapes),
-            "mass_max_kg_per_m": max(s.mass for s in shapes), "particle_mass_kg_per_m": m,
-            "kn": kn, "eta_n": eta_n, "ks": ks, "eta_s": eta_s, "substeps": scene.dem.substeps,
-            **check_dem_stability(scene, shapes)}
+            "mass_max_kg_per_m": max(s.mass for s in shapes), "law_mass_kg_per_m": contact_mass(law, lightest, None),
+            "stiffness": law.stiffness, "kn": kn, "eta_n": eta_n, "ks": ks, "eta_s": eta_s,
+            "substeps": scene.dem.substeps, **check_dem_stability(scene, shapes)}
 
 
 def describe_waves(scene) -> dict | None:

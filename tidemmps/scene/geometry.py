@@ -51,6 +51,11 @@ def has_waves(scene) -> bool:
     return scene.boussinesq is not None
 
 
+def mps_walls(scene) -> list[Wall]:
+    """What the water sees as solid: the ``[[wall]]`` tables, then the outlines of ``solid`` blocks."""
+    return [wall(w) for w in scene.wall] + [Polygon(s.world_outline()) for s in block_shapes(scene) if s.solid]
+
+
 def particle_set(scene) -> ParticleSet:
     """The MPS particles (fluid, wall, dummy): ``[[fluid]]`` regions, then filled mounds; empty without water."""
     if not has_fluid(scene):
@@ -59,8 +64,7 @@ def particle_set(scene) -> ParticleSet:
     wall_layers, total_layers = wall_layer_counts(m.radius_density, m.radius_laplacian)
     fluids = [(region(f), tuple(f.velocity)) for f in scene.fluid]
     fluids += [(region(mound), (0.0, 0.0)) for mound in scene.mound if mound.fill]
-    return build_particles(domain_box(scene), m.particle_spacing, [wall(w) for w in scene.wall], fluids,
-                           wall_layers, total_layers)
+    return build_particles(domain_box(scene), m.particle_spacing, mps_walls(scene), fluids, wall_layers, total_layers)
 
 
 def block_spacing(scene) -> float:
@@ -72,7 +76,7 @@ def entry_shapes(entry, spacing: float) -> list[BlockShape]:
     """The blocks of one ``[[block]]`` (one) or ``[[block_row]]`` (a row or layers) entry; ValueError if the entry
     cannot be built on the lattice of ``spacing`` d0 [m]."""
     material = dict(density=entry.density, velocity=entry.velocity, angular_velocity=entry.angular_velocity,
-                    fixed=entry.fixed, release_time=entry.release_time)
+                    fixed=entry.fixed, release_time=entry.release_time, solid=entry.solid)
     if not hasattr(entry, "kind"):  # a [[block_row]]
         return row_shapes(entry.name, entry.start, entry.end, entry.width, entry.height, spacing, count=entry.count,
                           gap=entry.gap, offset=entry.offset, clearance=entry.clearance, layers=entry.layers,

@@ -16,10 +16,12 @@ from pydantic import Field, PrivateAttr, ValidationInfo, field_validator, model_
 from pydantic_core import PydanticUndefined
 
 from tidemmps.contract.tables import Point, SceneModel, SceneValueError, require_above_min
+from tidemmps.geometry.blocks import BlockShape
 from tidemmps.scene.base import inline_toml, table_model
 from tidemmps.scene.blocks import Block, BlockPolygon, BlockRectangle, BlockRow, DEMConfig, Support
 from tidemmps.scene.coupling import CouplingConfig, Mound
 from tidemmps.scene.geometry import block_spacing, entry_shapes, has_fluid
+from tidemmps.scene.overlaps import check_placement
 from tidemmps.scene.probes import ProbeEntry
 from tidemmps.scene.regions import FluidBox, FluidPolygon, FluidRegion, WallBox, WallPolygon, WallPolyline, WallRegion
 from tidemmps.scene.waves import BoussinesqConfig, WaveMaker
@@ -234,7 +236,8 @@ class Scene(SceneModel):
             for index, region in enumerate(regions):
                 if not all(domain.contains(x, z) for x, z in region.corners()):
                     raise SceneValueError(f"{key}[{index}]", f"region lies outside the domain {domain.describe()}")
-        blocks = self._check_blocks()
+        placed = self._check_blocks()
+        blocks = {shape.name for _, shape in placed}
         self._check_waves(blocks)
         if self.coupling.highlight_block and self.coupling.highlight_block not in blocks:
             raise SceneValueError("coupling.highlight_block", f"no block named '{self.coupling.highlight_block}'")
@@ -257,15 +260,21 @@ class Scene(SceneModel):
                 if name not in blocks:
                     key = "blocks" if hasattr(probe, "blocks") else "block"
                     raise SceneValueError(f"probe[{index}].{key}", f"no block named '{name}'")
+        check_placement(self, placed)
         return self
 
-    def _check_blocks(self) -> set[str]:
-        """Blocks buildable on the d0 lattice, uniquely named, inside the domain; returns the block names."""
+    def _check_blocks(self) -> list[tuple[str, BlockShape]]:
+        """Blocks buildable on the d0 lattice, uniquely named, inside the domain; returns every block with the key
+        of its table."""
         spacing = block_spacing(self)
         sources = [(f"block[{i}]", block) for i, block in enumerate(self.block)]
         sources += [(f"block_row[{i}]", row) for i, row in enumerate(self.block_row)]
         seen: set[str] = set()
+        placed = []
         for key, entry in sources:
+            if entry.solid and not entry.fixed:
+                raise SceneValueError(f"{key}.solid", "a solid block must be fixed (set fixed = true): the water's "
+                                      "walls do not move")
             try:
                 shapes = entry_shapes(entry, spacing)
             except ValueError as exc:
@@ -278,7 +287,8 @@ class Scene(SceneModel):
                 seen.add(shape.name)
                 if not all(self.domain.contains(x, z) for x, z in shape.world_outline()):
                     raise SceneValueError(key, f"block '{shape.name}' lies outside the domain {self.domain.describe()}")
-        return seen
+                placed.append((key, shape))
+        return placed
 
     def _check_waves(self, blocks: set[str]) -> None:
         """Wave makers need the wave model and lie on its grid, outside the sponges; the wave model runs alone."""
@@ -368,6 +378,10 @@ def schema_reference_markdown() -> str:
         "Across tables: fluid regions, blocks and probe positions must lie inside `[domain]` (walls may extend",
         "outside), probe and block names must be unique, block sides must be whole multiples of d0, and two",
         "particle spacings must fit across the domain. `[[block_row]]` names its blocks `<name>_<layer>_<index>`.",
+        "Placement (`tidemmps/scene/overlaps.py`): no block particle closer than d0/2 to a wall surface or inside a",
+        "wall, closer than d0 to another block's particle or a support disc (exact touching passes); no point probe",
+        "inside a wall or a solid block; every fluid region keeps water; a wall polyline whose solid side (right of",
+        "travel) covers the water and whose other side holds little of it is refused as drawn the wrong way round.",
         "",
         "| table | key | type | default | constraint | description |",
         "|---|---|---|---|---|---|",

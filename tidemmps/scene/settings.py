@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from tidemmps.boussinesq.settings import BoussinesqSettings
 from tidemmps.coupling.settings import CouplingSettings
-from tidemmps.dem.contact_law import ContactLaw
+from tidemmps.dem.contact_law import ContactLaw, block_law
 from tidemmps.dem.settings import DEMSettings
 from tidemmps.geometry.lattice import wall_layer_counts
 from tidemmps.mps.settings import MPSSettings
@@ -49,12 +49,19 @@ def mps_settings(scene) -> MPSSettings:
 
 
 def contact_law(scene) -> ContactLaw:
-    return settings_from(ContactLaw, scene.dem)
+    """The ``particle`` law from the ``alpha_*`` keys, or the ``block`` law from the ``design_*`` keys and d0."""
+    d = scene.dem
+    if d.stiffness == "block":
+        return block_law(d.design_speed, d.design_overlap, d.damping_ratio, d.shear_ratio, block_spacing(scene),
+                         d.reference_dt, d.friction, d.normal_spring)
+    return settings_from(ContactLaw, d)
 
 
 def dem_settings(scene) -> DEMSettings:
-    return settings_from(DEMSettings, scene.dem, scene.physics, scene.time, particle_spacing=block_spacing(scene),
-                         law=contact_law(scene), bounds=bounds(scene))
+    d = scene.dem
+    return settings_from(DEMSettings, d, scene.physics, scene.time, particle_spacing=block_spacing(scene),
+                         law=contact_law(scene), bounds=bounds(scene),
+                         design=(d.design_speed, d.design_overlap, d.damping_ratio, d.shear_ratio))
 
 
 def coupling_settings(scene, block_names: list[str]) -> CouplingSettings:
