@@ -103,3 +103,21 @@ BAR_PHASE_ERROR_PERIODS = 0.1
 # A steep solitary wave (H/h = 0.3) shoaling onto a 0.15 m shelf must trigger the breaking viscosity, which then
 # removes energy: at least this fraction of the wave energy on the grid more than the same run without breaking.
 BREAKING_ENERGY_LOSS_MIN = 0.05
+
+# --- blocks touching solids (issue 13) ------------------------------------------------------------------------
+# Block-law landings at d0 = 4, 2, 1 mm: the largest overlap, as a fraction of the contact reach, may differ between
+# resolutions by what the lattice corner does (the corner particle sits d0/2 inside the outline); measured 1.08-1.16.
+LANDING_OVERLAP_SPREAD = 1.3
+AT_REST_SPEED = 1e-3  # [m/s] a landed block's centroid speed, and its corner speed omega x 1 cm, after 0.4 s
+RESTING_SETTLING_TIME = 0.8  # [s] the water settles (0.5 s) and the blocks sink onto their contacts; means after it
+RESTING_FORCE_REL = 0.03  # issue 13: time-mean fluid force within 3 % of rho g V, contact force within 3 % of W - B
+LANDED_FLAT_DEG = 5.0  # issue 13: a block that lands flat ends within 5 degrees of flat
+RISING_DRAFT_REL = 0.05  # issue 13: a light block's draft within 5 % of rho_b / rho x height
+FALL_TIME_REL = 0.15  # issue 13: release to touch-down within 15 % of the drag-law estimate
+TOUCH_DOWN_GAP = 0.001  # [m] "touched down": the centroid within this of its resting height
+# The drag-law estimate of a rectangle falling broadside, depth along the motion half its width, high Reynolds number
+# (Re ~ 4e4): C_D = 2.5-2.9 in the published wind-tunnel data of sharp-edged rectangular cylinders (Hoerner 1965,
+# Fluid-Dynamic Drag, ch. 3; Nakaguchi, Hashimoto & Muto 1968), the middle taken; added mass C_A rho pi a^2 with
+# C_A = 1.36 for a rectangle of side ratio 2 moving normal to its long side (DNV-RP-C205, table A-1).
+DRAG_RECTANGLE_2_1 = 2.7
+ADDED_MASS_RECTANGLE_2_1 = 1.36

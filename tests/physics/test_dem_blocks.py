@@ -281,3 +281,89 @@ def test_polygon_block_is_filled_on_the_lattice_and_keeps_its_mass_centre():
     np.testing.assert_allclose(wedge.center, sites.mean(axis=0))
     assert square.mass == pytest.approx(2300 * 0.08 * 0.04)
     assert square.inertia == pytest.approx(square.mass * (0.08**2 + 0.04**2) / 12)
+
+
+# --- landings that stay within the contact at any resolution (issue 13) -------------------------------------
+
+LANDING_SPACINGS = (0.004, 0.002, 0.001)  # [m] d0: 5, 10 and 20 particles across the block
+LANDING_SPEEDS = (0.3, 1.0)  # [m/s] a block settling in water; a flume's return flow
+
+
+def landing_scene(spacing, speed, *overrides):
+    """A 20 x 20 mm concrete block tilted 30 degrees, arriving corner first at ``speed`` on the floor, with the block
+    contact law and the sub-steps that its stability check asks for."""
+    from tidemmps.dem.contact_law import ContactBody, stability_limits
+    from tidemmps.scene.geometry import block_shapes
+    from tidemmps.scene.settings import contact_law
+
+    angle = math.radians(30.0)
+    lowest = 0.01 * (math.cos(angle) + math.sin(angle))  # centre height of the outline touching the floor
+    tables = dict(
+        domain={"x_min": 0.0, "x_max": 0.2, "z_min": 0.0, "z_max": 0.1}, time={"stop": 0.4, "dt": 2e-4},
+        mps={"particle_spacing": 0.004}, dem={"particle_spacing": spacing, "friction": 0.6, "stiffness": "block"},
+        wall=[{"kind": "polyline", "points": [[0.0, 0.1], [0.0, 0.0], [0.2, 0.0], [0.2, 0.1]]}],
+        block=[{"kind": "rectangle", "name": "b", "center": [0.1, lowest + 0.001], "width": 0.02, "height": 0.02,
+                "angle_deg": 30.0, "velocity": [0.0, -speed]}], output={"interval": 0.002})
+    scene = build_scene(overrides, **tables)
+    worst = min(limit.critical_dt for limit in stability_limits(contact_law(scene),
+                                                                 [ContactBody.of(s) for s in block_shapes(scene)]))
+    tables["dem"]["substeps"] = max(10, math.ceil(scene.time.dt / worst))
+    return build_scene(overrides, **tables)
+
+
+@pytest.fixture(scope="module")
+def landings():
+    """Per (d0, speed): the largest overlap over the run [fraction of the contact reach], the final speed."""
+    results = {}
+    for spacing in LANDING_SPACINGS:
+        for speed in LANDING_SPEEDS:
+            scene = landing_scene(spacing, speed)
+            _, recorder = run_in_memory(scene)
+            _, overlap = recorder.solver_series("max_overlap")
+            _, velocity = recorder.block_series("b", "velocity")
+            _, spin = recorder.block_series("b", "angular_velocity")
+            results[spacing, speed] = (float(overlap.max()), float(np.linalg.norm(velocity[-1])), float(spin[-1]),
+                                       scene.dem.substeps)
+    for (spacing, speed), (overlap, v, w, n) in results.items():
+        print(f"d0 = {spacing * 1e3:g} mm, {speed:g} m/s: max overlap {overlap:.4f} of the reach "
+              f"({overlap * 0.5 * spacing * 1e6:.1f} um), {n} sub-steps, final |V| {v:.2e} m/s, omega {w:.2e} rad/s")
+    return results
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", LANDING_SPEEDS)
+def test_block_law_landing_overlap_does_not_grow_as_the_particles_shrink(landings, speed):
+    overlaps = [landings[spacing, speed][0] for spacing in LANDING_SPACINGS]
+    assert max(overlaps) / min(overlaps) < tol.LANDING_OVERLAP_SPREAD, overlaps
+    assert max(overlaps) < 0.5 * 0.5  # a quarter of the reach: far from the guard's 0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("spacing", LANDING_SPACINGS)
+def test_block_law_landings_come_to_rest(landings, spacing):
+    for speed in LANDING_SPEEDS:
+        _, v, w, _ = landings[spacing, speed]
+        assert v < tol.AT_REST_SPEED and abs(w) * 0.01 < tol.AT_REST_SPEED, (spacing, speed, v, w)
+
+
+def test_particle_law_overlap_guard_says_what_would_pass():
+    """The issue-13 run: the paper's law at d0 = 2 mm lets the corner sink past the guard; the message gives the
+    spring factor and the block-law design speed that would hold it, each with its sub-steps."""
+    from tidemmps.errors import SimulationError
+
+    scene = landing_scene(0.002, 0.3, 'dem.stiffness="particle"')
+    with pytest.raises(SimulationError) as error:
+        run_in_memory(scene)
+    message = str(error.value)
+    print(message)
+    assert "overlaps a partner" in message and "having moved at up to" in message
+    assert "dem.alpha_kn = " in message and 'dem.stiffness = "block" with dem.design_speed = ' in message
+    alpha_kn = float(message.split("dem.alpha_kn = ")[1].split()[0])
+    alpha_ks = float(message.split("dem.alpha_ks = ")[1].split()[0])
+    assert alpha_kn > scene.dem.alpha_kn
+    advised = landing_scene(0.002, 0.3, 'dem.stiffness="particle"', f"dem.alpha_kn={alpha_kn}",
+                            f"dem.alpha_ks={alpha_ks}")
+    _, recorder = run_in_memory(advised)  # the advice holds: the run ends without the guard
+    _, overlap = recorder.solver_series("max_overlap")
+    print(f"with the advised springs: max overlap {overlap.max():.3f} of the reach")
+    assert overlap.max() < advised.dem.max_overlap

@@ -78,7 +78,7 @@ class FluidBlockCoupling(Stage):
         self.slot_begin = ti.field(ti.i32, len(slots) + 1)
         self.slot_begin.from_numpy(np.concatenate([[0], np.cumsum(slots)]).astype(np.int32))
         self.slot_count = ti.field(ti.i32, int(slots.sum()))          # band particles of each slot, this step
-        self.slot_sums = ti.Vector.field(4, float, int(slots.sum()))  # Σp, Σp t, Σp_foot, Σp_foot t
+        self.slot_sums = ti.Vector.field(3, float, int(slots.sum()))  # Σp, Σp t, Σp_centre
         self.head_sums = ti.Vector.field(5, float, b)  # per block: Σ1, Σx, Σx², Σh, Σx h over its band (x from r_G)
         self.filled = ti.field(ti.i32, b)              # slots of the block filled from its head fit, this step
         # per block, per step
@@ -201,12 +201,13 @@ def inside_outline(cp, b, q) -> ti.i32:
 @ti.kernel
 def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.template(), band: float,
                              rho_g: float, highlight: ti.i32):
-    """Per face slot: the count of band particles and the sums of p and p·t (sampled, and extrapolated to the
-    foot), t the foot's position along the face (0 at A, 1 at B); per block, the sums of the head fit."""
+    """Per face slot: the count of band particles, the sums of p and p·t as sampled (t the foot's position along
+    the face, 0 at A, 1 at B) and of p extrapolated hydrostatically to the slot's centre; per block, the sums of
+    the head fit."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for slot in range(cp.slot_count.shape[0]):
         cp.slot_count[slot] = 0
-        cp.slot_sums[slot] = ti.Vector([0.0, 0.0, 0.0, 0.0])
+        cp.slot_sums[slot] = ti.Vector([0.0, 0.0, 0.0])
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(cp.block_count):
         cp.head_sums[b] = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])
@@ -237,14 +238,17 @@ def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.temp
                             if 0.0 <= t <= 1.0 and 0.0 < s <= best:
                                 best, chosen, along = s, face, t
                         if chosen >= 0:
-                            # the foot lies s below the particle along −n: p + ρ g⃗·(ξ − r) = p + ρ g s n_z (world)
-                            n_z = rotate(cp.face_n[chosen], cs, sn)[1]
-                            p_foot = p + rho_g * best * n_z
                             first = cp.slot_begin[chosen]
                             slots = cp.slot_begin[chosen + 1] - first
-                            slot = first + ti.min(ti.cast(along * slots, ti.i32), slots - 1)
+                            k = ti.min(ti.cast(along * slots, ti.i32), slots - 1)
+                            # the pressure extrapolated hydrostatically to the slot's centre c on the face:
+                            # p + ρ g⃗·(c − r) = p + ρ g (z − z_c)
+                            a, e = cp.face_a[chosen], cp.face_b[chosen]
+                            centre = rotate(a + (k + 0.5) / slots * (e - a), cs, sn)  # from r_G, world
+                            p_centre = p + rho_g * (rel[1] - centre[1])
+                            slot = first + k
                             cp.slot_count[slot] += 1
-                            cp.slot_sums[slot] += ti.Vector([p, p * along, p_foot, p_foot * along])
+                            cp.slot_sums[slot] += ti.Vector([p, p * along, p_centre])
                             head = xi[1] + p / rho_g  # piezometric head z + p/(ρ g) [m]
                             cp.head_sums[b] += ti.Vector([1.0, rel[0], rel[0] ** 2, head, rel[0] * head])
                             if b == highlight:
@@ -266,12 +270,12 @@ def head_fit(sums, spacing: float):
 
 @ti.kernel
 def _sum_face_forces(d: ti.template(), cp: ti.template(), rho_g: float, spacing: float, paper_depth: float):
-    """Per block, from the slot sums: each slot carries L/S of its face with the band-mean pressure of its
-    particles (sampled for ``paper``, extrapolated to the feet for ``consistent``), the torque from the foot
-    positions A + t (B − A) about the centroid. A slot without band water (against a wall, a support, another
-    block, or out of the water) takes the hydrostatic pressure of the block's head fit at the slot's centre,
-    max(ρ g (H(x) − z), 0); for ``paper`` evaluated ``paper_depth`` = r_elb/2 outside the face, where the band
-    means of a full band sit. Sums in the body frame (a 2-D cross product is invariant under rotation)."""
+    """Per block, from the slot sums: each slot carries L/S of its face. ``consistent``: the band-mean pressure
+    extrapolated to the slot's centre, acting there. ``paper``: the band-mean pressure as sampled, the torque from
+    the particles' feet A + t (B − A). A slot without band water (against a wall, a support, another block, or out
+    of the water) takes the hydrostatic pressure of the block's head fit at its centre, max(ρ g (H(x) − z), 0); for
+    ``paper`` evaluated ``paper_depth`` = r_elb/2 outside the face, where the band means of a full band sit. Sums
+    in the body frame (a 2-D cross product is invariant under rotation)."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(cp.block_count):
         cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
@@ -289,23 +293,23 @@ def _sum_face_forces(d: ti.template(), cp: ti.template(), rho_g: float, spacing:
             share = (e - a).norm() / slots  # face length per slot
             for k in range(slots):
                 count = cp.slot_count[first + k]
-                sums = cp.slot_sums[first + k]
-                if count == 0 and wet:
-                    along = (k + 0.5) / slots
-                    centre = rotate(a + along * (e - a), cs, sn)   # from r_G, world
-                    normal_z = rotate(n, cs, sn)[1]
-                    head = level + slope * centre[0]
-                    p_cons = rho_g * ti.max(head - d.pos[b][1] - centre[1], 0.0)
-                    p_paper = rho_g * ti.max(head - d.pos[b][1] - centre[1] - paper_depth * normal_z, 0.0)
-                    sums = ti.Vector([p_paper, p_paper * along, p_cons, p_cons * along])
-                    count = 1
-                    filled += 1
+                along = (k + 0.5) / slots
                 if count > 0:
-                    weight = share / count  # face length per band particle
-                    force_paper += -weight * sums[0] * n
-                    torque_paper += -weight * (sums[0] * lever_a + sums[1] * lever_e)
-                    force_cons += -weight * sums[2] * n
-                    torque_cons += -weight * (sums[2] * lever_a + sums[3] * lever_e)
+                    sums = cp.slot_sums[first + k] / count
+                    force_paper += -share * sums[0] * n
+                    torque_paper += -share * (sums[0] * lever_a + sums[1] * lever_e)
+                    force_cons += -share * sums[2] * n
+                    torque_cons += -share * sums[2] * (lever_a + along * lever_e)
+                elif wet:
+                    centre = rotate(a + along * (e - a), cs, sn)   # from r_G, world
+                    head = level + slope * centre[0] - d.pos[b][1] - centre[1]
+                    p_cons = rho_g * ti.max(head, 0.0)
+                    p_paper = rho_g * ti.max(head - paper_depth * rotate(n, cs, sn)[1], 0.0)
+                    force_paper += -share * p_paper * n
+                    torque_paper += -share * p_paper * (lever_a + along * lever_e)
+                    force_cons += -share * p_cons * n
+                    torque_cons += -share * p_cons * (lever_a + along * lever_e)
+                    filled += 1
         cp.filled[b] = filled
         cp.force_paper[b] = rotate(force_paper, cs, sn)
         cp.force_consistent[b] = rotate(force_cons, cs, sn)

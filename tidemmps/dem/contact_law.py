@@ -251,11 +251,11 @@ def overlap_advice(law: ContactLaw, body: ContactBody, speed: float, target: flo
         factor = _smallest_factor(lambda s: overlap(stiffer(law, s)) <= target)
         if factor is not None:
             parts.append(f"dem.alpha_kn = {law.alpha_kn * factor:.3g} and dem.alpha_ks = {law.alpha_ks * factor:.3g} "
-                         f"(dem.substeps = {_substeps_for(stiffer(law, factor), body, dt)})")
+                         f"(dem.substeps >= {_substeps_for(stiffer(law, factor), body, dt)})")
     if block is not None:
         speed_needed = design_speed * block
         chosen = block_law(speed_needed, design_overlap, damping, shear, spacing, law.reference_dt, law.friction,
                            law.normal_spring)
-        parts.append(f'dem.stiffness = "block" with dem.design_speed = {speed_needed:.3g} m/s (dem.substeps = '
+        parts.append(f'dem.stiffness = "block" with dem.design_speed = {speed_needed:.3g} m/s (dem.substeps >= '
                      f"{_substeps_for(chosen, body, dt)}), which keeps impact overlaps a fixed fraction of d0 at any d0")
     return " or ".join(parts) if parts else "lower the impact speed"

@@ -198,7 +198,9 @@ class DEMSolver(Stage):
         deepest = int(np.argmax(overlap))
         if overlap[deepest] > s.max_overlap:
             impact = float(np.max(self._recent_speed, axis=0)[deepest])
-            target = 0.5 * s.max_overlap * 0.5 * s.particle_spacing  # half the limit, of the wall contact's reach
+            # a quarter of the limit, of the wall contact's reach: the estimate is one corner contact, and a block that
+            # lands on a corner swings its face down onto the floor after it (measured: twice the corner's overlap)
+            target = 0.25 * s.max_overlap * 0.5 * s.particle_spacing
             advice = overlap_advice(s.law, self._bodies[deepest], impact, target, self._dt,
                                     s.design)
             return Health(float(speed.max()),

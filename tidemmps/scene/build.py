@@ -50,6 +50,8 @@ def check_dem_stability(scene, shapes: list[BlockShape]) -> dict:
     dt_dem = scene.time.dt / scene.dem.substeps
     law = contact_law(scene)
     limits = stability_limits(law, [ContactBody.of(s) for s in shapes], block_pairs=len(shapes) > 1)
+    if not limits:  # every block fixed: no contact moves anything
+        return {"dt_dem_s": dt_dem, "critical_dt_s": math.inf, "critical_contact": "none (every block fixed)"}
     worst = min(limits, key=lambda limit: limit.critical_dt)
     if dt_dem > worst.critical_dt:
         needed = math.ceil(scene.time.dt / worst.critical_dt)
