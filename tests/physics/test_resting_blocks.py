@@ -199,6 +199,10 @@ def test_a_dense_block_released_at_the_surface_lands_flat(sinking):
     assert abs(math.degrees(angle[-1])) < tol.LANDED_FLAT_DEG
 
 
+@pytest.mark.xfail(strict=True, reason="issue 13, measured: release to touch-down 0.655 s at l0 = 1 cm and 0.675 s at "
+                   "l0 = 5 mm against the drag-law 0.569 s (+15 %, +19 %); terminal speed 0.50 m/s against 0.61: the "
+                   "block of the 2008 model is porous and drags the water inside it along (effective C_D about 4 "
+                   "against 2.7 for a solid rectangle); docs/validation/coupling.md")
 def test_a_dense_block_falls_as_fast_as_the_drag_law_says(sinking):
     scene, recorder = sinking
     t, position = recorder.block_series("dense", "position")

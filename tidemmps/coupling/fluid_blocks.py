@@ -7,18 +7,18 @@ Water particles never see block particles in the MPS sums. Instead, every MPS st
    particle, u_n ← f(Δt K_b |u_n|) u_n, K_b = ½ C_Db (1 − γ_b)/γ_b / d0 (eq. 20; f as ``mps.porous.drag_factor``,
    stable for any Δt and exact in steady flow). The momentum
    it removes is summed per block (its reaction, ``drag_force``, acts on the block in the consistent mode).
-2. ``transfer`` (after the pressure solve): the band integral of the water pressure over each block's faces,
-   with the torque about the centroid from the perpendicular feet ξ_j (eqs. 18–19, face-only rule). A water
-   particle belongs to the band of face F when its perpendicular foot lies on F and it is 0 < s ≤ r_elb outside
-   F (the nearest such face if two qualify); particles inside any block outline take no part. The face force is
-   the surface integral of the band-averaged pressure, F = −n_F L ⟨p⟩_band, each particle carrying L / N_band of
-   the face (the specification's ΔA = d0²/r_elb is that weight for a full band on the lattice; dividing by the band's
-   actual count instead makes the force independent of how many particles happen to sit in the band: with the
-   fixed ΔA one particle more or less in a band of 32 changes the face force by 3 % of the *absolute* face
-   pressure, 12 % of the buoyancy at a depth of four block heights, measured; docs/validation/coupling.md).
-   Two forces are kept: ``paper`` with the pressures as sampled, and ``consistent`` with each band pressure
-   extrapolated hydrostatically to its foot, p_j + ρ g⃗·(ξ_j − r_j) (exact buoyancy with α_b = 1 for a linear
-   pressure field).
+   Solid blocks (fixed, ``solid = true``: MPS walls) are skipped.
+2. ``advance`` (after the pressure solve): the band integral of the water pressure over each block's faces
+   (eqs. 18–19, face-only rule). A water particle belongs to the band of face F when its perpendicular foot lies
+   on F and it is 0 < s ≤ r_elb outside F (the nearest such face if two qualify); particles inside any block
+   outline take no part. Each face is cut into slots of about ``SLOT_LENGTH`` l0; each slot carries its share of
+   the face with the mean pressure of its band particles (dividing by the actual count, not the specification's
+   ΔA = d0²/r_elb per particle, makes the force independent of how many particles sit in the band). A slot with
+   no band water — against a wall, a support, another block, or out of the water — takes the hydrostatic pressure
+   of the block's head fit, the least-squares plane through the piezometric heads z + p/(ρ g) of all its band
+   particles (docs/physics.md §7.1). Two forces are kept: ``paper`` with the pressures as sampled, and
+   ``consistent`` with each band pressure extrapolated hydrostatically to its slot's centre c, p_j + ρ g⃗·(c − r_j)
+   (exact buoyancy with α_b = 1 for a linear pressure field).
    The held external load of the DEM becomes α_b F_mode (+ the drag reaction when enabled).
 
 Block outlines must be convex (rectangles and convex polygons): "inside" means behind every face.
@@ -80,7 +80,6 @@ class FluidBlockCoupling(Stage):
         self.slot_count = ti.field(ti.i32, int(slots.sum()))          # band particles of each slot, this step
         self.slot_sums = ti.Vector.field(3, float, int(slots.sum()))  # Σp, Σp t, Σp_centre
         self.head_sums = ti.Vector.field(5, float, b)  # per block: Σ1, Σx, Σx², Σh, Σx h over its band (x from r_G)
-        self.filled = ti.field(ti.i32, b)              # slots of the block filled from its head fit, this step
         # per block, per step
         self.force_paper = ti.Vector.field(2, float, b)      # band sum with the sampled pressure [N/m]
         self.torque_paper = ti.field(float, b)
@@ -283,7 +282,6 @@ def _sum_face_forces(d: ti.template(), cp: ti.template(), rho_g: float, spacing:
         torque_paper, torque_cons = 0.0, 0.0
         wet = cp.head_sums[b][0] > 0.0
         level, slope = head_fit(cp.head_sums[b], spacing)
-        filled = 0
         for face in range(cp.face_begin[b], cp.face_begin[b + 1]):
             a, e, n = cp.face_a[face], cp.face_b[face], cp.face_n[face]
             lever_a = cross(a, n)
@@ -309,8 +307,6 @@ def _sum_face_forces(d: ti.template(), cp: ti.template(), rho_g: float, spacing:
                     torque_paper += -share * p_paper * (lever_a + along * lever_e)
                     force_cons += -share * p_cons * n
                     torque_cons += -share * p_cons * (lever_a + along * lever_e)
-                    filled += 1
-        cp.filled[b] = filled
         cp.force_paper[b] = rotate(force_paper, cs, sn)
         cp.force_consistent[b] = rotate(force_cons, cs, sn)
         cp.torque_paper[b] = torque_paper
