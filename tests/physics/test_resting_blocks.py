@@ -26,12 +26,13 @@ def at_rest():
     simulation = build_simulation(scene)
     coupling, blocks = simulation.stage("fluid_blocks"), simulation.stage("blocks")
     names = blocks.names
-    fluid, contact, paper = [], [], []
+    fluid, contact, paper, torque = [], [], [], []
     while simulation.time < scene.time.stop - 1e-9:
         simulation.step()
         if simulation.time > tol.RESTING_SETTLING_TIME:
             state = blocks.frame()["blocks"]
             fluid.append(state.external_force.copy())
+            torque.append(state.external_torque.copy())
             contact.append(state.contact_force.copy())
             paper.append(coupling.band_forces()["paper"])
     shapes = {s.name: s for s in blocks.shapes}
@@ -39,6 +40,7 @@ def at_rest():
     return {
         "scene": scene, "shapes": shapes, "index": {n: k for k, n in enumerate(names)},
         "fluid": np.mean(fluid, axis=0), "contact": np.mean(contact, axis=0), "paper": np.mean(paper, axis=0),
+        "torque": np.mean(torque, axis=0),
         "buoyancy": {n: rho * g * s.mass / s.density for n, s in shapes.items()},  # ρ g V (all submerged)
         "weight": {n: g * s.mass for n, s in shapes.items()},
         "pose": blocks.pose, "initial": {n: (s.center, s.angle) for n, s in shapes.items()},
@@ -80,6 +82,19 @@ def test_a_block_leaning_on_a_wall_is_balanced(at_rest):
     assert np.linalg.norm(residual) < tol.RESTING_FORCE_REL * (w - b)
     assert abs(fluid[1] / b - 1.0) < tol.RESTING_FORCE_REL
     assert abs(fluid[0]) < tol.RESTING_FORCE_REL * b
+
+
+def test_still_water_puts_no_torque_on_a_resting_block(at_rest):
+    """Buoyancy acts at the centroid of a submerged block: the time-mean fluid torque of every resting block is
+    below 3 % of ρ g V times half its longest side (the torque that would start to tip it)."""
+    for name in RESTING:
+        k = at_rest["index"][name]
+        shape = at_rest["shapes"][name]
+        arm = 0.5 * max(np.ptp(shape.outline[:, 0]), np.ptp(shape.outline[:, 1]))
+        scale = at_rest["buoyancy"][name] * arm
+        print(f"{name:12s} fluid torque {at_rest['torque'][k]:+.4f} N m/m ({at_rest['torque'][k] / scale:+.4f} of "
+              "rho g V x half its longest side)")
+        assert abs(at_rest["torque"][k]) < tol.RESTING_FORCE_REL * scale, name
 
 
 def test_resting_blocks_stay_put(at_rest):
