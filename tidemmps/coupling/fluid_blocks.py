@@ -215,27 +215,13 @@ def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.temp
         cp.highlight[i] = 0
         if state.kind[i] == FLUID:
             xi = state.x[i]
-            covered = 0
-            for b in range(cp.block_count):
-                rel = xi - d.pos[b]
-                if rel.dot(rel) < cp.reach[b] ** 2:
-                    cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
-                    if inside_outline(cp, b, rotate(rel, cs, -sn)):
-                        covered = 1
-            if not covered:
+            if not covered_by_a_block(cp, d, xi):
                 p = state.p[i]
                 for b in range(cp.block_count):
                     rel = xi - d.pos[b]
                     if rel.dot(rel) < (cp.reach[b] + band) ** 2:
                         cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
-                        q = rotate(rel, cs, -sn)
-                        best, chosen, along = band, -1, 0.0
-                        for face in range(cp.face_begin[b], cp.face_begin[b + 1]):
-                            a, e = cp.face_a[face], cp.face_b[face]
-                            t = (q - a).dot(e - a) / (e - a).dot(e - a)
-                            s = (q - a).dot(cp.face_n[face])
-                            if 0.0 <= t <= 1.0 and 0.0 < s <= best:
-                                best, chosen, along = s, face, t
+                        chosen, along = band_face(cp, b, rotate(rel, cs, -sn), band)
                         if chosen >= 0:
                             first = cp.slot_begin[chosen]
                             slots = cp.slot_begin[chosen + 1] - first
@@ -245,13 +231,39 @@ def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.temp
                             a, e = cp.face_a[chosen], cp.face_b[chosen]
                             centre = rotate(a + (k + 0.5) / slots * (e - a), cs, sn)  # from r_G, world
                             p_centre = p + rho_g * (rel[1] - centre[1])
-                            slot = first + k
-                            cp.slot_count[slot] += 1
-                            cp.slot_sums[slot] += ti.Vector([p, p * along, p_centre])
+                            cp.slot_count[first + k] += 1
+                            cp.slot_sums[first + k] += ti.Vector([p, p * along, p_centre])
                             head = xi[1] + p / rho_g  # piezometric head z + p/(ρ g) [m]
                             cp.head_sums[b] += ti.Vector([1.0, rel[0], rel[0] ** 2, head, rel[0] * head])
                             if b == highlight:
                                 cp.highlight[i] = 1
+
+
+@ti.func
+def covered_by_a_block(cp, d, x) -> ti.i32:
+    """1 if ``x`` lies inside any block's outline (such water takes part in no band)."""
+    covered = 0
+    for b in range(cp.block_count):
+        rel = x - d.pos[b]
+        if rel.dot(rel) < cp.reach[b] ** 2:
+            cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
+            if inside_outline(cp, b, rotate(rel, cs, -sn)):
+                covered = 1
+    return covered
+
+
+@ti.func
+def band_face(cp, b, q, band: float):
+    """(face, t): the nearest face of block b whose band holds the body-frame point ``q`` (its foot on the face at
+    A + t (B − A), 0 < s ≤ ``band`` outside it), or (−1, 0)."""
+    best, chosen, along = band, -1, 0.0
+    for face in range(cp.face_begin[b], cp.face_begin[b + 1]):
+        a, e = cp.face_a[face], cp.face_b[face]
+        t = (q - a).dot(e - a) / (e - a).dot(e - a)
+        s = (q - a).dot(cp.face_n[face])
+        if 0.0 <= t <= 1.0 and 0.0 < s <= best:
+            best, chosen, along = s, face, t
+    return chosen, along
 
 
 @ti.func
