@@ -28,6 +28,8 @@ HERE = Path(__file__).resolve().parents[2]
 STOP_TIME = {
     "block_in_still_water": 0.6,
     "block_stack": 2.0,
+    "caisson_mound_blocks": 0.6,
+    "coupled_wall": 1.0,
     "dam_break_block": 0.5,
     "hydrostatic_tank": 0.3,
     "porous_channel": 0.4,

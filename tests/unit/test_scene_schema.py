@@ -208,3 +208,44 @@ def test_a_probe_that_reads_the_water_needs_water():
     with pytest.raises(SceneError, match=r"<dict>: probe\[0\]\.kind: 'pressure' reads the MPS water; the scene has none"):
         scene_from_dict({**blocks, "probe": [{"kind": "pressure", "name": "p", "x": 0.5, "z": 0.5}]})
     scene_from_dict({**blocks, "probe": [{"kind": "block_pose", "name": "p", "block": "b"}]})  # this one may
+
+
+@pytest.mark.parametrize(
+    ("override", "key", "fragment"),
+    [
+        ("boussinesq.x_max=9.0", "interface.max_stroke", "outside the domain"),
+        ("boussinesq.x_max=14.0", "fluid[0]", "landward of the interface"),
+        ("interface.max_stroke=0.6", "interface.max_stroke", "outside the domain"),
+        ("boussinesq.sponge_right=1.0", "boussinesq.sponge_right", "must be 0 with an [interface]"),
+        ("interface.mode=both", "interface.mode", "must be 'two_way' or 'one_way'"),
+        ("interface.exchange_interval=0", "interface.exchange_interval", "must be > 0"),
+    ],
+)
+def test_bad_interface_names_key(override, key, fragment):
+    """An interface outside either domain, a piston stroke that would leave the domain, a sponge at the open end:
+    one line naming the file and the key (``tidemmps run`` turns it into exit status 2 before writing anything)."""
+    path = REPOSITORY / "scenes" / "coupled_wall.toml"
+    assert_reported(scene_error(path, (override,)), path, key, fragment)
+
+
+def test_mps_water_with_waves_needs_an_interface():
+    path = REPOSITORY / "scenes" / "coupled_wall.toml"
+    text = path.read_text(encoding="utf-8")
+    assert "[interface]" in text
+    scene = load_scene(path)
+    assert scene.interface is not None and scene.interface.mode == "two_way"
+
+
+@pytest.mark.parametrize(
+    ("drain", "fragment"),
+    [
+        ("{x_min=0.1, x_max=0.2, z_min=0.0, z_max=0.1}", "overlaps the water of fluid[0]"),
+        ("{x_min=1.0, x_max=1.2, z_min=0.0, z_max=0.1}", "lies outside the domain"),
+        ("{x_min=0.5, x_max=0.4, z_min=0.0, z_max=0.1}", "must be > x_min"),
+    ],
+)
+def test_bad_drain_names_key(tmp_path, drain, fragment):
+    """A drain over the water at rest, outside the domain or inverted: one line naming the file and the key."""
+    path = write_scene(tmp_path, MINIMAL)
+    error = scene_error(path, (f"drain=[{drain}]",))
+    assert error.key.startswith("drain[0]") and fragment in error.message, str(error)

@@ -12,6 +12,19 @@ State: η at the cells at time tⁿ, P at the faces at t^{n+1/2}. One ``step()``
 3. optionally a 3-point Shapiro filter on P, and the breaking viscosity for the next step from η_t.
 
 The end faces are reflecting walls (P = 0); η has two mirrored ghost cells at each wall for the η_xxx stencil.
+With an ``interface`` (docs/physics.md §9, the piston interface to the MPS domain) the right end is open instead.
+Its discharge follows the invariants of the long-wave equations at the end face, with c the phase speed of the
+waves to let out (``interface.celerity``): the grid's discharge and elevation extrapolated to the face,
+P_e = P_{N−1} and η_e = (3η_N − η_{N−1})/2, carry the wave arriving from the grid, and
+P_I = P_e + c (η_e − η_M) in ``two_way`` mode, where η_M is the MPS surface the interface measures beside its
+piston at the start of the step: a wave reflected in the MPS domain raises η_M and leaves through the grid. In
+``one_way`` mode P_I = c η_e, a passive absorbing end that sees nothing of the MPS. P_I is taken implicitly with
+the momentum step (its P terms move into the last row of the tridiagonal system): a P_I lagging one step made the
+dispersive term (β + 1/3) h² ∂_t P_xx of the last face reflect a third of a wave leaving the grid. The ghost cell
+beyond the end continues η_xxx. Measured (tests/physics/test_wave_interface.py): the one-way end reflects 1.9 %
+of a wave at kh = 0.82.
+Such a solver steps *ahead* of the loop: the step from t to t + Δt is taken when the loop reaches t, so that the
+piston can take, over the same interval, the P_I that the grid's continuity takes (``end_discharge``).
 The matrix of step 2 depends only on h, Δx, Δt and ε, so it is factored once.
 """
 
@@ -50,8 +63,17 @@ class BoussinesqSolver(Stage):
 
     name = "waves"
 
-    def __init__(self, grid: WaveGrid, settings: BoussinesqSettings, sources=(), eta=None, discharge=None):
+    def __init__(self, grid: WaveGrid, settings: BoussinesqSettings, sources=(), eta=None, discharge=None,
+                 interface=None):
         self.grid, self.settings, self.sources = grid, settings, list(sources)
+        # None: a wall at the right end; else the open end's partner: ``two_way``, ``celerity`` c [m/s] and, when
+        # two-way, ``elevation()`` -> η_M [m]
+        self.interface = interface
+        self.celerity = interface.celerity if interface is not None else 0.0
+        # P_e + c η_e [m²/s] at the start of the last step: what an open end would carry against still water
+        self.arriving_discharge = 0.0
+        self.end_discharge = 0.0  # P_I [m²/s] over the last step, at an open right end
+        self._end_elevation = 0.0  # η_M of a two-way end, measured at the start of the step [m]
         g = settings.gravity
         self.dt = stable_time_step(grid, settings.courant, settings.dt_max, g)
         n = grid.cells
@@ -89,19 +111,34 @@ class BoussinesqSolver(Stage):
         """(sub-, main, super-diagonal) of 𝓛 + Δt ε on the interior faces: the matrix each step solves."""
         s, h = self.settings, self._h_faces
         sponge = np.zeros_like(h) if s.sponge is None else np.asarray(s.sponge, dtype=np.float64)[1:-1]
-        return self._lower[1:], self._diagonal + self.dt * sponge, self._upper[:-1]
+        diagonal = self._diagonal + self.dt * sponge
+        lower = self._lower[1:].copy()
+        if self.interface is not None:  # P_I = a P_{N−2} + b P_{N−1} + known: its terms move into the last row
+            a, b = self._end_gain()
+            lower[-1] += self._upper[-1] * a
+            diagonal[-1] += self._upper[-1] * b
+        return lower, diagonal, self._upper[:-1]
+
+    def _end_gain(self) -> tuple[float, float]:
+        """(∂P_I/∂P_{N−2}, ∂P_I/∂P_{N−1}) of the open end's relation: P_e = P_{N−1} in two-way mode (the linear
+        extrapolation 2P_{N−1} − P_{N−2} is unstable: measured, a grid at rest beside a still partner blew up within
+        200 steps); none in one-way mode (P_I = c η_e)."""
+        return (0.0, 1.0) if self.interface.two_way else (0.0, 0.0)
 
     # --- the algorithm ---------------------------------------------------------------------------------------
     def advance(self, dt: float, time: float) -> None:
-        """Take the steps of the own clock that end by ``time + dt`` (the loop lands on them)."""
-        target = time + dt
-        while self.time + self.dt <= target + CLOCK_TOLERANCE * self.dt:
+        """Take the steps of the own clock that end by ``time + dt`` (the loop lands on them); with an interface, the
+        steps that start by ``time``."""
+        target = time if self.interface is not None else time + dt
+        while self.time + (0.0 if self.interface is not None else self.dt) <= target + CLOCK_TOLERANCE * self.dt:
             self.step()
         self._health = self.measure_health()
 
     def step(self) -> None:
         """One step of Δt = ``self.dt``: continuity, then momentum (predictor–corrector), filter, breaking."""
         dt, t = self.dt, self.time
+        if self.interface is not None:
+            self._read_open_end()
         eta_new = self._continuity(self.eta, self.discharge, t + 0.5 * dt)
         discharge_new = self._momentum(eta_new)
         self.steps += 1
@@ -113,6 +150,28 @@ class BoussinesqSolver(Stage):
         self.eta, self._previous, self.discharge = eta_new, self.discharge, discharge_new
         self.time = t + dt
 
+    def _read_open_end(self) -> None:
+        """At the start of a step: what arrives from the grid, η_M from the interface (two-way), the P_I this step
+        takes."""
+        p, eta = self.discharge, self.eta
+        self.arriving_discharge = float(p[-2] + self.celerity * (1.5 * eta[-1] - 0.5 * eta[-2]))
+        if self.interface.two_way:
+            self._end_elevation = float(self.interface.elevation())
+        self.end_discharge = float(self.discharge[-1])
+
+    def _end_relation(self, eta: np.ndarray) -> float:
+        """The known part of P_I, with η^{n+1} extrapolated to the end face, η_e = (3η_N − η_{N−1})/2:
+        c (η_e − η_M) two-way, c η_e one-way."""
+        eta_end = 1.5 * eta[-1] - 0.5 * eta[-2]
+        return self.celerity * (eta_end - self._end_elevation if self.interface.two_way else eta_end)
+
+    @staticmethod
+    def _end_ghost(eta: np.ndarray) -> float:
+        """η beyond the open end, extrapolated so that η_xxx at the last face is that of the face before (a ghost
+        from the end elevation, 2η_I − η_N, errs by ~k²Δx² η, which η_xxx divides by Δx³: measured, the end then
+        reflected 29 % of a wave at kh = 0.82)."""
+        return float(4.0 * eta[-1] - 6.0 * eta[-2] + 4.0 * eta[-3] - eta[-4])
+
     def _continuity(self, eta: np.ndarray, discharge: np.ndarray, t_half: float) -> np.ndarray:
         dt, dx = self.dt, self.grid.cell_size
         eta_new = eta - (dt / dx) * np.diff(discharge)
@@ -123,15 +182,22 @@ class BoussinesqSolver(Stage):
         return eta_new
 
     def _momentum(self, eta: np.ndarray) -> np.ndarray:
-        """P^{n+3/2} from P^{n+1/2} and η^{n+1}."""
+        """P^{n+3/2} from P^{n+1/2} and η^{n+1}; an open end keeps its P_I as the interior system's end value."""
         dt = self.dt
         p_half = self.discharge
         fixed = self._apply_operator(p_half) + dt * self._linear_forcing(eta)
         guess = p_half if self._previous is None else 1.5 * p_half - 0.5 * self._previous
         p_new = np.zeros_like(p_half)
+        known = 0.0
+        if self.interface is not None:
+            known = self._end_relation(eta)
+            fixed[-1] -= self._upper[-1] * known  # the rest of P_I's term is on the matrix's diagonal
         p_mid = guess
         for _ in range(1 + self.settings.corrector_iterations):
             p_new[1:-1] = self._solver.solve(fixed + dt * self._nonlinear_forcing(p_mid, eta))
+            if self.interface is not None:
+                a, b = self._end_gain()
+                p_new[-1] = a * p_new[-3] + b * p_new[-2] + known
             p_mid = 0.5 * (p_half + p_new)
         return p_new
 
@@ -142,7 +208,8 @@ class BoussinesqSolver(Stage):
     def _linear_forcing(self, eta: np.ndarray) -> np.ndarray:
         """−g D η_x + β g h³ η_xxx + 2β g h² h_x η_xx on the interior faces, D with η^{n+1}."""
         g, dx = self.settings.gravity, self.grid.cell_size
-        e = np.concatenate(([eta[1], eta[0]], eta, [eta[-1], eta[-2]]))  # mirrored ghosts at both walls
+        right = [eta[-1], eta[-2]] if self.interface is None else [self._end_ghost(eta)] * 2
+        e = np.concatenate(([eta[1], eta[0]], eta, right))  # mirrored ghosts at a wall, 2η_I − η_N at an open end
         n = len(eta)
         em2, em1, e0, ep1 = e[1:n], e[2:n + 1], e[3:n + 2], e[4:n + 3]  # η_{j−2}, η_{j−1}, η_j, η_{j+1} at face j
         depth = self._h_faces + 0.5 * (em1 + e0)
@@ -169,7 +236,7 @@ class BoussinesqSolver(Stage):
         return self.dt
 
     def next_exchange_time(self) -> float:
-        return self.time + self.dt
+        return self.time if self.interface is not None else self.time + self.dt
 
     def statistic_specs(self):
         return STATISTICS

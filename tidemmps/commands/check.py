@@ -20,6 +20,8 @@ def command(args) -> int:
     for mound in info["mounds"]:
         print(f"  mound {mound['name'] or '(unnamed)'}: porosity {mound['porosity']:g}, drag constant K = "
               f"{mound['drag_constant_per_m']:.4g} 1/m")
+    if info["interface"]:
+        print_interface(info["interface"])
     c = info["coupling"]
     if c:
         print(f"  coupling: {c['mode']} mode, alpha_b = {c['alpha_b']:g}, band {c['band_width_m']:.4g} m, overlap "
@@ -44,6 +46,16 @@ def print_fluid(info: dict) -> None:
         solver += f" ({info['preconditioner']} preconditioner)"
     print(f"  pressure solver {solver}, tolerance {info['solver_tolerance']:g}; {info['source']} source; "
           f"gradient {info['gradient']}" + (" with the correction matrix" if info["gradient_correction"] else ""))
+
+
+def print_interface(i: dict) -> None:
+    lo, hi = i["stroke_range_m"]
+    a, b = i["level_strip_m"]
+    print(f"  interface ({i['mode'].replace('_', '-')}): x_I = {i['x_m']:g} m, depth {i['depth_m']:.4g} m; exchange "
+          f"every {i['exchange_interval_s']:.4g} s (the wave step; up to {i['mps_steps_per_exchange']} MPS steps); "
+          f"piston {i['piston_thickness_m']:.4g} m thick, stroke +-{i['stroke_m']:g} m (face between "
+          f"x = {lo:.4g} and {hi:.4g} m); MPS level measured {a - i['x_m']:.3g}-{b - i['x_m']:.3g} m landward of "
+          "the face")
 
 
 def print_blocks(b: dict) -> None:

@@ -14,8 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from tidemmps import runtime
+from tidemmps.diagnostics.probes.block_pickup import format_results
 from tidemmps.errors import SceneError, SimulationError
 from tidemmps.recorders import HDF5_FILE_NAME, RERUN_FILE_NAME, open_recorders
+from tidemmps.recorders.hdf5 import write_table
 from tidemmps.scene import load_scene, scene_path, write_resolved
 from tidemmps.scene.build import build_simulation
 from tidemmps.scene.geometry import particle_set
@@ -120,16 +122,52 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
             "block_neighbor_builds": blocks.neighbor_builds if blocks else 0,
             "arch": config.arch, "precision": config.precision, "versions": versions(),
         }
+        if fluid is not None:
+            summary["water"] = water_balance(simulation, scene)
+        pickup = {probe.name: probe.results() for probe in simulation.probes if hasattr(probe, "results")}
+        if pickup:
+            summary["block_pickup"] = pickup
+            if plan.hdf5 and (out_dir / HDF5_FILE_NAME).exists():
+                for name, rows in pickup.items():
+                    write_table(out_dir / HDF5_FILE_NAME, f"blocks/pickup/{name}", rows)
         (out_dir / "run.json").write_text(json.dumps(summary, indent=2) + "\n")
     if error is not None:
         raise error
     return summary
 
 
+def water_balance(simulation, scene) -> dict:
+    """Where the MPS water went [m² per metre of width]: drained (overtopping; also per wave period of the longest
+    wave maker, from the step series), lost through the domain's sides, re-injected beside the piston."""
+    fluid = simulation.stage("fluid")
+    sinks = fluid.sinks
+    out = {"drained_m2": sinks.drained_volume, "lost_m2": sinks.lost_volume, "reinjected_m2": 0.0}
+    if simulation.has_stage("waves_fluid"):
+        interface = simulation.stage("waves_fluid")
+        out["reinjected_m2"] = interface.reinjection.volume if interface.reinjection is not None else 0.0
+        out["piston_excursion_m"] = [interface.min_displacement, interface.max_displacement]
+    periods = [getattr(m, "period", None) or getattr(m, "peak_period", None) for m in scene.wave_maker]
+    periods = [p for p in periods if p]
+    if scene.drain and periods and simulation.time > 0:
+        period = max(periods)
+        count = int(simulation.time // period)
+        times, volume = (np.array([0.0] + [row[k] for row in sinks.history]) for k in (0, 1))
+        ends = volume[np.searchsorted(times, period * np.arange(count + 1), side="right") - 1]
+        out["drained_per_wave_m2"] = [float(v) for v in np.diff(ends)]
+        out["wave_period_s"] = period
+    return out
+
+
 def command(args) -> int:
     scene = load_scene(scene_path(args.scene), args.overrides)
     summary = run_scene(scene, args.out, live=args.live, progress=not args.quiet, arch=args.arch,
                         precision=args.precision, threads=args.threads, overwrite=args.overwrite)
+    for rows in summary.get("block_pickup", {}).values():
+        print(format_results(rows))
+    water = summary.get("water")
+    if water and (water["drained_m2"] or water["lost_m2"]):
+        print(f"water: drained {water['drained_m2']:.4g} m^2/m (overtopping), lost {water['lost_m2']:.4g} m^2/m, "
+              f"re-injected {water['reinjected_m2']:.4g} m^2/m")
     print(f"{summary['status']}: {summary['steps']} steps, {summary['sim_time_s']:.4g} s simulated in "
           f"{summary['wall_time_s']:.1f} s; recording in {summary['out_dir']}")
     return 0

@@ -94,10 +94,11 @@ class Event:
     block: str
     displacement: float  # [m]
     rotation: float      # [rad]
+    what: str = "moved"  # what happened to the block: "moved", "left its place"
 
     @property
     def message(self) -> str:
-        return (f"block {self.block} moved: displacement {self.displacement:.4g} m, "
+        return (f"block {self.block} {self.what}: displacement {self.displacement:.4g} m, "
                 f"rotation {self.rotation * 180.0 / np.pi:.3g} deg at t = {self.time:.4g} s")
 
 

@@ -3,8 +3,10 @@
 
 FLUID particles are water (including the water inside a permeable mound); WALL particles take part in the
 pressure equation and do not move; DUMMY particles are the outer wall layers, counted only in the number density.
+REMOVED particles have left the water (a drain, an open side of the domain): they are parked past the particles in
+the simulation, and their position, velocity and pressure in the output are NaN from then on.
 """
 
-FLUID, WALL, DUMMY = 0, 1, 2
-KIND_NAMES = {FLUID: "fluid", WALL: "wall", DUMMY: "dummy"}
+FLUID, WALL, DUMMY, REMOVED = 0, 1, 2, 3
+KIND_NAMES = {FLUID: "fluid", WALL: "wall", DUMMY: "dummy", REMOVED: "removed"}
 PARTICLE_KIND_LEGEND = ",".join(f"{code}={name}" for code, name in KIND_NAMES.items())  # "0=fluid,1=wall,2=dummy"

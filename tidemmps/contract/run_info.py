@@ -72,6 +72,7 @@ class BlockSpec:
     inertia: float     # [kg m²/m]
     density: float     # [kg/m³]
     fixed: bool
+    center: tuple[float, float] = (0.0, 0.0)  # initial centroid [m]
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,6 +126,7 @@ class RunInfo:
     coupled: bool = False                  # water and blocks: fluid-load series per block
     alpha_b: float = 1.0                   # factor on the pressure force in the block equations
     waves: WaveGridSpec | None = None      # the Boussinesq grid, with an offshore wave model
+    moving_particles: np.ndarray | None = None  # [m] ids of the wall and dummy particles that move (a piston)
 
     def __post_init__(self) -> None:
         n = len(self.particle_kind)

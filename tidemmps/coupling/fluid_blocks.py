@@ -35,6 +35,7 @@ from tidemmps.contract.stage import Health, Stage
 from tidemmps.coupling.outlines import buoyancy_reference, outward_faces
 from tidemmps.coupling.settings import CouplingSettings
 from tidemmps.mps.porous import drag_factor
+from tidemmps.particles.cell_list import CellList
 from tidemmps.particles.planar import cross, rotate
 from tidemmps.runtime import real_dtype
 
@@ -91,6 +92,13 @@ class FluidBlockCoupling(Stage):
         self.dv = ti.Vector.field(2, float, n)
         self.highlight = ti.field(ti.i32, n)                 # 1: in the band of the highlighted block
         self.paper_mode = int(settings.mode == "paper")
+        # the blocks by cell, cells as wide as the largest reach + band: the blocks whose band may hold a water
+        # particle are those in the 3 x 3 cells around it, so the band sums cost O(water), not O(water x blocks)
+        x0, x1, z0, z1 = fluid.settings.bounds
+        margin = fluid.settings.grid_margin
+        self.state = fluid.state  # the water, for the band visit
+        self.block_cells = CellList(b, (x0 - margin, z0 - margin), (x1 + margin, z1 + margin),
+                                    float(self.reach.to_numpy().max()) + settings.band_width, 1)
 
     # --- 1. overlap drag (an MPS body force) --------------------------------------------------------------
     def apply(self, state, neighbors, dt: float) -> None:
@@ -103,8 +111,9 @@ class FluidBlockCoupling(Stage):
     def advance(self, dt: float, time: float) -> None:
         """The band pressure at t + Δt on the blocks at t, held by the DEM over its sub-steps."""
         s = self.settings
-        _integrate_band_pressure(self.fluid.state, self.blocks.fields, self, s.band_width, s.density * s.gravity,
-                                 s.highlight_block)
+        self.block_cells.sort(self.blocks.fields.pos, self.block_count)
+        _integrate_band_pressure(self.fluid.state, self.blocks.fields, self.block_cells, self, s.band_width,
+                                 s.density * s.gravity, s.highlight_block)
         _sum_face_forces(self.blocks.fields, self, s.density * s.gravity, s.fluid_spacing, 0.5 * s.band_width)
         _hold_fluid_load(self.blocks.fields, self, s.alpha_b, self.paper_mode, int(s.drag_reaction))
 
@@ -156,7 +165,7 @@ def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.templa
         cp.drag_force[b] = ti.Vector([0.0, 0.0])
         cp.drag_torque[b] = 0.0
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)  # per-block sums in a fixed order: reproducible runs
-    for i in range(state.count):
+    for i in range(state.active[None]):
         cp.dv[i] = ti.Vector([0.0, 0.0])
         if state.kind[i] == FLUID:
             xi = state.x[i]
@@ -183,7 +192,7 @@ def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.templa
                 cp.drag_force[b] += reaction
                 cp.drag_torque[b] += cross(xi - d.pos[b], reaction)
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for i in range(state.count):
+    for i in range(state.active[None]):
         state.v[i] += cp.dv[i]
         state.x[i] += dt * cp.dv[i]
 
@@ -198,11 +207,11 @@ def inside_outline(cp, b, q) -> ti.i32:
 
 
 @ti.kernel
-def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.template(), band: float,
-                             rho_g: float, highlight: ti.i32):
+def _integrate_band_pressure(state: ti.template(), d: ti.template(), cells: ti.template(), cp: ti.template(),
+                             band: float, rho_g: float, highlight: ti.i32):
     """Per face slot: the count of band particles, the sums of p and p·t as sampled (t the foot's position along
     the face, 0 at A, 1 at B) and of p extrapolated hydrostatically to the slot's centre; per block, the sums of
-    the head fit."""
+    the head fit. The blocks near each water particle come from ``cells`` (the blocks by cell)."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for slot in range(cp.slot_count.shape[0]):
         cp.slot_count[slot] = 0
@@ -211,45 +220,52 @@ def _integrate_band_pressure(state: ti.template(), d: ti.template(), cp: ti.temp
     for b in range(cp.block_count):
         cp.head_sums[b] = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)  # per-slot sums in a fixed order: reproducible runs
-    for i in range(state.count):
+    for i in range(state.active[None]):
         cp.highlight[i] = 0
         if state.kind[i] == FLUID:
             xi = state.x[i]
-            if not covered_by_a_block(cp, d, xi):
-                p = state.p[i]
-                for b in range(cp.block_count):
-                    rel = xi - d.pos[b]
-                    if rel.dot(rel) < (cp.reach[b] + band) ** 2:
-                        cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
-                        chosen, along = band_face(cp, b, rotate(rel, cs, -sn), band)
-                        if chosen >= 0:
-                            first = cp.slot_begin[chosen]
-                            slots = cp.slot_begin[chosen + 1] - first
-                            k = ti.min(ti.cast(along * slots, ti.i32), slots - 1)
-                            # the pressure extrapolated hydrostatically to the slot's centre c on the face:
-                            # p + ρ g⃗·(c − r) = p + ρ g (z − z_c)
-                            a, e = cp.face_a[chosen], cp.face_b[chosen]
-                            centre = rotate(a + (k + 0.5) / slots * (e - a), cs, sn)  # from r_G, world
-                            p_centre = p + rho_g * (rel[1] - centre[1])
-                            cp.slot_count[first + k] += 1
-                            cp.slot_sums[first + k] += ti.Vector([p, p * along, p_centre])
-                            head = xi[1] + p / rho_g  # piezometric head z + p/(ρ g) [m]
-                            cp.head_sums[b] += ti.Vector([1.0, rel[0], rel[0] ** 2, head, rel[0] * head])
-                            if b == highlight:
-                                cp.highlight[i] = 1
+            if cells.fold_stencil(xi, _visit_covering_block, cp, i, 0) == 0:
+                cells.fold_stencil(xi, _visit_band_of_block, cp, i, ti.Vector([band, rho_g, highlight]))
 
 
 @ti.func
-def covered_by_a_block(cp, d, x) -> ti.i32:
-    """1 if ``x`` lies inside any block's outline (such water takes part in no band)."""
-    covered = 0
-    for b in range(cp.block_count):
-        rel = x - d.pos[b]
-        if rel.dot(rel) < cp.reach[b] ** 2:
-            cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
-            if inside_outline(cp, b, rotate(rel, cs, -sn)):
-                covered = 1
+def _visit_covering_block(cp: ti.template(), x, i, b, covered):
+    """covered = 1 once ``x`` lies inside block b's outline (such water takes part in no band)."""
+    rel = x - cp.dem.pos[b]
+    if covered == 0 and rel.dot(rel) < cp.reach[b] ** 2:
+        cs, sn = ti.cos(cp.dem.angle[b]), ti.sin(cp.dem.angle[b])
+        if inside_outline(cp, b, rotate(rel, cs, -sn)):
+            covered = 1
     return covered
+
+
+@ti.func
+def _visit_band_of_block(cp: ti.template(), xi, i, b, params):
+    """Add water particle i to the slot of block b's face whose band holds it; ``params`` = (band [m], ρ g
+    [Pa/m], the highlighted block)."""
+    band, rho_g = params[0], params[1]
+    d = cp.dem
+    rel = xi - d.pos[b]
+    if rel.dot(rel) < (cp.reach[b] + band) ** 2:
+        cs, sn = ti.cos(d.angle[b]), ti.sin(d.angle[b])
+        chosen, along = band_face(cp, b, rotate(rel, cs, -sn), band)
+        if chosen >= 0:
+            p = cp.state.p[i]
+            first = cp.slot_begin[chosen]
+            slots = cp.slot_begin[chosen + 1] - first
+            k = ti.min(ti.cast(along * slots, ti.i32), slots - 1)
+            # the pressure extrapolated hydrostatically to the slot's centre c on the face:
+            # p + ρ g⃗·(c − r) = p + ρ g (z − z_c)
+            a, e = cp.face_a[chosen], cp.face_b[chosen]
+            centre = rotate(a + (k + 0.5) / slots * (e - a), cs, sn)  # from r_G, world
+            p_centre = p + rho_g * (rel[1] - centre[1])
+            cp.slot_count[first + k] += 1
+            cp.slot_sums[first + k] += ti.Vector([p, p * along, p_centre])
+            head = xi[1] + p / rho_g  # piezometric head z + p/(ρ g) [m]
+            cp.head_sums[b] += ti.Vector([1.0, rel[0], rel[0] ** 2, head, rel[0] * head])
+            if b == ti.cast(params[2], ti.i32):
+                cp.highlight[i] = 1
+    return params
 
 
 @ti.func

@@ -59,3 +59,14 @@ def best_shift(t_model, v_model, t_ref, v_ref, window: float, samples: int = 801
     shifts = np.linspace(-0.5 * window, 0.5 * window, samples)
     errors = [gauge_error(t_model, v_model, t_ref, v_ref, s) for s in shifts]
     return float(shifts[int(np.argmin(errors))])
+
+
+def period_heights(t: np.ndarray, v: np.ndarray, period: float, start: float) -> np.ndarray:
+    """The height max − min of ``v`` over each whole period from ``start`` on [units of v], shape [periods]."""
+    t, v = np.asarray(t, dtype=np.float64), np.asarray(v, dtype=np.float64)
+    count = int(np.floor((t[-1] - start) / period + 1e-9))
+    heights = []
+    for k in range(count):
+        inside = (t >= start + k * period) & (t < start + (k + 1) * period)
+        heights.append(v[inside].max() - v[inside].min())
+    return np.array(heights)

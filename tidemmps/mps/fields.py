@@ -38,7 +38,7 @@ class MPSFields:
     """Per-particle work arrays of one MPS step, shapes ``[count]``, and the pressure equation ``system``
     (at most ``row_capacity`` entries per row)."""
 
-    def __init__(self, count: int, row_capacity: int):
+    def __init__(self, count: int, row_capacity: int, rows=None):
         self.count = count
         self.const = MPSConstants.field(shape=())
         self.number_density = ti.field(float, count)        # n* [-]
@@ -48,4 +48,4 @@ class MPSFields:
         self.dv = ti.Vector.field(2, float, count)          # velocity increment [m/s]
         self.p_min = ti.field(float, count)                 # p̂_i [Pa]
         self.x_build = ti.Vector.field(2, float, count)     # positions at the last neighbour build [m]
-        self.system = SparseSystem(count, row_capacity)     # A p = b: diag [1/m²], rhs [Pa/m²], entries [1/m²]
+        self.system = SparseSystem(count, row_capacity, rows)  # A p = b: diag [1/m²], rhs [Pa/m²], entries [1/m²]

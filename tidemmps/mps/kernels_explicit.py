@@ -28,7 +28,7 @@ GC_MIN_DETERMINANT = 0.5
 def _move_fluid(state: ti.template(), f: ti.template(), dt, with_velocity: ti.template()):
     """Second loop of a kernel: u_i += Δu_i from ``f.dv``; r_i += Δt u_i (``with_velocity``) or Δt Δu_i."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for i in range(state.count):
+    for i in range(state.active[None]):
         if state.kind[i] == FLUID:
             state.v[i] += f.dv[i]
             if ti.static(with_velocity):
@@ -41,7 +41,7 @@ def _move_fluid(state: ti.template(), f: ti.template(), dt, with_velocity: ti.te
 def predict(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float):
     """u* = uⁿ + Δt (ν ⟨∇²u⟩ + g), r* = rⁿ + Δt u* for fluid particles (Laplacian over all neighbours)."""
     c = f.const[None]
-    for i in range(state.count):
+    for i in range(state.active[None]):
         f.dv[i] = ti.Vector([0.0, 0.0])
         if state.kind[i] == FLUID:
             lap = velocity_laplacian_sum(state, nb, f, c, i)
@@ -54,7 +54,7 @@ def collide(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
     """Inelastic exchange of normal momentum for fluid pairs closer than the collision distance that approach
     (``operators.collision_impulse``); positions follow the velocity change (r_i += Δt Δu_i)."""
     c = f.const[None]
-    for i in range(state.count):
+    for i in range(state.active[None]):
         f.dv[i] = ti.Vector([0.0, 0.0])
         if state.kind[i] == FLUID:
             f.dv[i] = collision_impulse(state, nb, f, c, i)
@@ -65,7 +65,7 @@ def collide(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
 def compute_minimum_pressure(state: ti.template(), nb: ti.template(), f: ti.template()):
     """p̂_i for every particle (``operators.minimum_pressure``), the stabilisation of the KO98 gradient."""
     c = f.const[None]
-    for i in range(state.count):
+    for i in range(state.active[None]):
         f.p_min[i] = minimum_pressure(state, nb, f, c, i)
 
 
@@ -74,7 +74,7 @@ def correct(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
     """u' = −(Δt/ρ)⟨∇p⟩ at r*; uⁿ⁺¹ = u* + u', rⁿ⁺¹ = r* + Δt u' (fluid only); ⟨∇p⟩ by
     ``operators.pressure_gradient`` (KO98 or CMPS, with the gradient correction below the surface)."""
     c = f.const[None]
-    for i in range(state.count):
+    for i in range(state.active[None]):
         f.dv[i] = ti.Vector([0.0, 0.0])
         if state.kind[i] == FLUID:
             sums = gradient_sums(state, nb, f, c, i)
@@ -83,13 +83,12 @@ def correct(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
 
 
 @ti.kernel
-def fluid_health(state: ti.template(), lo: ti.types.vector(2, float), hi: ti.types.vector(2, float)) -> ti.types.vector(3, float):
-    """(max fluid speed [m/s], count of non-finite fluid states, count of fluid particles outside [lo, hi])."""
+def fluid_health(state: ti.template()) -> ti.types.vector(2, float):
+    """(max fluid speed [m/s], count of non-finite fluid states)."""
     vmax2 = 0.0
     bad = 0.0
-    out = 0.0
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for i in range(state.count):
+    for i in range(state.active[None]):
         if state.kind[i] == FLUID:
             x, v = state.x[i], state.v[i]
             s2 = v.dot(v)
@@ -97,25 +96,23 @@ def fluid_health(state: ti.template(), lo: ti.types.vector(2, float), hi: ti.typ
                 bad += 1.0
             else:
                 ti.atomic_max(vmax2, s2)
-                if x[0] < lo[0] or x[0] > hi[0] or x[1] < lo[1] or x[1] > hi[1]:
-                    out += 1.0
-    return ti.Vector([ti.sqrt(vmax2), bad, out])
+    return ti.Vector([ti.sqrt(vmax2), bad])
 
 
 @ti.kernel
 def max_displacement(state: ti.template(), f: ti.template()) -> float:
-    """Largest fluid displacement since the last neighbour build [m]."""
+    """Largest displacement since the last neighbour build [m]: of the fluid, and of moving walls (static walls have
+    none)."""
     m = 0.0
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for i in range(state.count):
-        if state.kind[i] == FLUID:
-            d = state.x[i] - f.x_build[i]
-            ti.atomic_max(m, d.dot(d))
+    for i in range(state.active[None]):
+        d = state.x[i] - f.x_build[i]
+        ti.atomic_max(m, d.dot(d))
     return ti.sqrt(m)
 
 
 @ti.kernel
 def remember_build_positions(state: ti.template(), f: ti.template()):
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for i in range(state.count):
+    for i in range(state.active[None]):
         f.x_build[i] = state.x[i]

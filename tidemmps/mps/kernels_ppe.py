@@ -40,7 +40,7 @@ SOURCES = {"density": SOURCE_DENSITY, "mixed": SOURCE_MIXED, "hs_ecs": SOURCE_HS
 def compute_number_density(state: ti.template(), nb: ti.template(), f: ti.template()):
     """n*_i = Σ_j w(r_ij, re_n) over all neighbours; flag surface if n*_i < β n0 (KO96)."""
     c = f.const[None]
-    for i in range(state.count):
+    for i in range(state.active[None]):
         n = number_density(state, nb, f, c, i)
         f.number_density[i] = n
         if state.kind[i] == DUMMY:
@@ -55,7 +55,7 @@ def compute_number_density(state: ti.template(), nb: ti.template(), f: ti.templa
 def remember_start_density(state: ti.template(), nb: ti.template(), f: ti.template()):
     """nᵏ and (Dn/Dt)ᵏ of every particle at the start of the step (before the predictor), for the ECS terms."""
     c = f.const[None]
-    for i in range(state.count):
+    for i in range(state.active[None]):
         f.number_density_start[i] = number_density(state, nb, f, c, i)
         f.density_rate_start[i] = density_rate(state, nb, f, c, i)
 
@@ -130,7 +130,7 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
     c = f.const[None]
     A = f.system
     unknowns = 0
-    for i in range(state.count):
+    for i in range(state.active[None]):
         A.row_count[i] = 0
         if f.flag[i] != UNKNOWN:
             A.diag[i] = 1.0
@@ -147,9 +147,9 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
     A.row_start[0] = 0
     A.bandwidth[None] = 0
     ti.loop_config(serialize=True)
-    for i in range(state.count):
+    for i in range(state.active[None]):
         A.row_start[i + 1] = A.row_start[i] + A.row_count[i]
-    for i in range(state.count):  # the entries with j > i first, then j < i, each in neighbour order
+    for i in range(state.active[None]):  # the entries with j > i first, then j < i, each in neighbour order
         m = fold_neighbors(nb, i, _visit_upper_entry, state, f, c, A.row_start[i])
         A.upper_end[i] = m
         fold_neighbors(nb, i, _visit_lower_entry, state, f, c, m)
@@ -160,7 +160,7 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
 def extrapolate_start(state: ti.template()):
     """The warm start of the solve: p_solve ← 2 p_solve − p_previous (linear in time), p_previous ← p_solve."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for i in range(state.count):
+    for i in range(state.active[None]):
         p = state.p_solve[i]
         state.p_solve[i] = 2.0 * p - state.p_previous[i]
         state.p_previous[i] = p
@@ -170,7 +170,7 @@ def extrapolate_start(state: ti.template()):
 def publish_pressure(state: ti.template(), clip: ti.i32):
     """p = the solution p_solve, negative values set to 0 when ``clip``."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for i in range(state.count):
+    for i in range(state.active[None]):
         p = state.p_solve[i]
         if clip:
             p = ti.max(p, 0.0)

@@ -22,15 +22,19 @@ from tidemmps import runtime
 
 @ti.data_oriented
 class SparseSystem:
-    """A x = b on ``count`` rows, at most ``row_capacity`` off-diagonal entries per row.
+    """A x = b on ``rows[None]`` ≤ ``count`` rows, at most ``row_capacity`` off-diagonal entries per row.
 
     ``diag`` [count], ``rhs`` [count]; row i's off-diagonal entries are ``col``/``val[row_start[i]:row_start[i+1]]``,
     those with j > i first, up to ``upper_end[i]``; ``row_count`` [count] entries per row (assembly scratch);
     ``bandwidth`` = max (j − i) over the entries.
     """
 
-    def __init__(self, count: int, row_capacity: int):
+    def __init__(self, count: int, row_capacity: int, rows=None):
         self.count, self.row_capacity = count, row_capacity
+        # the rows in use, a 0-d i32 field (shared with whoever owns the unknowns; its own, all rows, by default)
+        self.rows = rows if rows is not None else ti.field(ti.i32, ())
+        if rows is None:
+            self.rows[None] = count
         self.diag = ti.field(float, count)
         self.rhs = ti.field(float, count)
         self.row_count = ti.field(ti.i32, count)
@@ -44,11 +48,11 @@ class SparseSystem:
         """(A as a scipy CSR matrix, b) on the host."""
         from scipy import sparse
 
-        n = self.count
-        start = self.row_start.to_numpy()
+        n = int(self.rows[None])
+        start = self.row_start.to_numpy()[: n + 1]
         nnz = int(start[n])
         off = sparse.csr_matrix((self.val.to_numpy()[:nnz], self.col.to_numpy()[:nnz], start), shape=(n, n))
-        return (off + sparse.diags(self.diag.to_numpy())).tocsr(), self.rhs.to_numpy().copy()
+        return (off + sparse.diags(self.diag.to_numpy()[:n])).tocsr(), self.rhs.to_numpy()[:n].copy()
 
 
 def _vectors(owner, count: int, names: str) -> None:
@@ -102,7 +106,7 @@ def residual_norms(A: ti.template(), x: ti.template()) -> ti.types.vector(2, flo
     """(‖b − A x‖², ‖b‖²)."""
     rr = 0.0
     bb = 0.0
-    for i in range(A.count):
+    for i in range(A.rows[None]):
         r = A.rhs[i] - row_product(A, x, i)
         rr += r * r
         bb += A.rhs[i] * A.rhs[i]
@@ -112,12 +116,12 @@ def residual_norms(A: ti.template(), x: ti.template()) -> ti.types.vector(2, flo
 @ti.kernel
 def jacobi_sweep(A: ti.template(), w: ti.template(), x: ti.template(), omega: float):
     """x ← (1−ω) x + ω D⁻¹ (b − (A − D) x), through ``w.next``."""
-    for i in range(A.count):
+    for i in range(A.rows[None]):
         off = 0.0
         for k in range(A.row_start[i], A.row_start[i + 1]):
             off += A.val[k] * x[A.col[k]]
         w.next[i] = (1.0 - omega) * x[i] + omega * (A.rhs[i] - off) / A.diag[i]
-    for i in range(A.count):
+    for i in range(A.rows[None]):
         x[i] = w.next[i]
 
 
@@ -127,7 +131,7 @@ def cg_start(A: ti.template(), w: ti.template(), x: ti.template()) -> ti.types.v
     rz = 0.0
     bb = 0.0
     rr = 0.0
-    for i in range(A.count):
+    for i in range(A.rows[None]):
         r = A.rhs[i] - row_product(A, x, i)
         w.r[i] = r
         z = r / A.diag[i]
@@ -146,7 +150,7 @@ def cg_iterate(A: ti.template(), w: ti.template(), x: ti.template(), rz: float) 
     Takes r·z of the previous iteration, returns (new r·z, r·r).
     """
     pap = 0.0
-    for i in range(A.count):
+    for i in range(A.rows[None]):
         ap = row_product(A, w.p, i)
         w.ap[i] = ap
         pap += w.p[i] * ap
@@ -156,7 +160,7 @@ def cg_iterate(A: ti.template(), w: ti.template(), x: ti.template(), rz: float) 
     rz_new = 0.0
     rr = 0.0
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for i in range(A.count):
+    for i in range(A.rows[None]):
         x[i] += alpha * w.p[i]
         r = w.r[i] - alpha * w.ap[i]
         w.r[i] = r
@@ -168,7 +172,7 @@ def cg_iterate(A: ti.template(), w: ti.template(), x: ti.template(), rz: float) 
     if rz > 0.0:
         beta = rz_new / rz
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for i in range(A.count):
+    for i in range(A.rows[None]):
         w.p[i] = w.z[i] + beta * w.p[i]
     return ti.Vector([rz_new, rr])
 
@@ -226,7 +230,7 @@ def cg_pipelined(A: ti.template(), w: ti.template(), x: ti.template(), tolerance
     product reads the upper entries only (A is symmetric: row k gathers a_kj u_j for j > k and scatters a_kj u_k
     into the buffer of row j, read when the pass reaches j). Returns (iterations, ‖r‖², ‖b‖²).
     """
-    n = A.count
+    n = A.rows[None]
     bandwidth = A.bandwidth[None]
     bb = 0.0
     rr = 0.0
@@ -302,8 +306,8 @@ def ssor_backward_sweep(A: ti.template(), w: ti.template(), omega):
     """z = M⁻¹ r from the forward sweep's y, rows in descending order; returns r·z."""
     rz = 0.0
     ti.loop_config(serialize=True)
-    for t in range(A.count):
-        i = A.count - 1 - t
+    for t in range(A.rows[None]):
+        i = A.rows[None] - 1 - t
         rz += w.r[i] * ssor_backward_row(A, w, i, omega)
     return rz
 
@@ -341,7 +345,7 @@ def cg_ssor(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: 
     with r·z. Each iteration reads the matrix one and a half times (the pipelined pass: half), but at L/80
     SSOR needs ~3.4 times fewer iterations (ω = 1.6). Returns (iterations, ‖r‖², ‖b‖²).
     """
-    n = A.count
+    n = A.rows[None]
     bb = 0.0
     rr = 0.0
     ti.loop_config(serialize=True)

@@ -95,7 +95,7 @@ def local_mean_velocity(state: ti.template(), nb: ti.template(), m: ti.template(
 
 @ti.kernel
 def _apply_mound_drag(state: ti.template(), nb: ti.template(), m: ti.template(), radius: float, dt: float):
-    for i in range(state.count):
+    for i in range(state.active[None]):
         m.dv[i] = ti.Vector([0.0, 0.0])
         m.inside[i] = 0
         if state.kind[i] == FLUID:
@@ -108,6 +108,6 @@ def _apply_mound_drag(state: ti.template(), nb: ti.template(), m: ti.template(),
                 mean = local_mean_velocity(state, nb, m, radius, i)
                 m.dv[i] = state.v[i] * (drag_factor(dt * k_drag * mean.norm()) - 1.0)
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
-    for i in range(state.count):
+    for i in range(state.active[None]):
         state.v[i] += m.dv[i]
         state.x[i] += dt * m.dv[i]

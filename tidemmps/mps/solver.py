@@ -16,7 +16,7 @@ import numpy as np
 import taichi as ti
 
 from tidemmps.contract.frames import ParticleFrame
-from tidemmps.contract.kinds import FLUID, KIND_NAMES
+from tidemmps.contract.kinds import KIND_NAMES
 from tidemmps.contract.particles import ParticleSet
 from tidemmps.contract.run_info import StatisticSpec
 from tidemmps.contract.stage import Health, Stage
@@ -27,6 +27,7 @@ from tidemmps.mps.lattice_constants import lattice_constants
 from tidemmps.mps.porous import MoundDrag
 from tidemmps.mps.pressure_solvers import SolveResult, make_pressure_solver
 from tidemmps.mps.settings import MPSSettings
+from tidemmps.mps.sinks import ParticleSinks
 from tidemmps.mps.stability import TIME_STEP_ADVICE
 from tidemmps.particles.cell_list import CellList
 from tidemmps.particles.state import ParticleReorder, ParticleState
@@ -37,22 +38,28 @@ NEIGHBOR_CAPACITY = 96  # list slots per particle; ~36 are used on the lattice w
 
 
 STATISTICS = (StatisticSpec("ppe_iterations", "1", integer=True, summarize=True), StatisticSpec("ppe_residual", "1"),
-              StatisticSpec("max_speed", "m/s"), StatisticSpec("particle_count", "1", integer=True))
+              StatisticSpec("max_speed", "m/s"), StatisticSpec("particle_count", "1", integer=True),
+              StatisticSpec("drained_volume", "m^2"), StatisticSpec("lost_volume", "m^2"))
 
 
 class MPSSolver(Stage):
-    """MPS fluid with static walls, the ``fluid`` stage. ``advance(dt)`` takes one semi-implicit step.
+    """MPS fluid with static (and optionally moving) walls, the ``fluid`` stage. ``advance(dt)`` takes one
+    semi-implicit step.
 
     ``body_forces``: objects with ``apply(state, neighbors, dt)``, applied in order right after the predictor
     (mound drag, the drag of blocks on overlapping water); each changes u* and moves r* with it.
+    ``moving_walls``: ``mps.moving_wall.MovingWall`` groups of wall particles, moved at the start of each step.
+    ``sinks``: a ``mps.sinks.ParticleSinks`` (drains, the domain's open sides, the bound on the lost volume); by
+    default none but the domain's sides, and the first particle past them stops the run.
     """
 
     name = "fluid"
 
-    def __init__(self, particles: ParticleSet, settings: MPSSettings, body_forces=()):
+    def __init__(self, particles: ParticleSet, settings: MPSSettings, body_forces=(), moving_walls=(), sinks=None):
         s = settings
         self.settings = s
         self.body_forces = list(body_forces)
+        self.moving_walls = list(moving_walls)
         self.mound = next((force for force in self.body_forces if isinstance(force, MoundDrag)), None)
         l0 = s.particle_spacing
         self.const_n = lattice_constants(s.radius_density, l0)
@@ -64,14 +71,15 @@ class MPSSolver(Stage):
         self.list_radius = max(self.const_n.re, self.const_l.re) + SKIN * l0
         self.neighbors = CellList(self.state.count, (x0 - m, z0 - m), (x1 + m, z1 + m), self.list_radius,
                                   NEIGHBOR_CAPACITY)
-        self.fields = MPSFields(self.state.count, NEIGHBOR_CAPACITY)
+        self.fields = MPSFields(self.state.count, NEIGHBOR_CAPACITY, self.state.active)
         self.pressure_solver = make_pressure_solver(s)
         self.pressure_solver.prepare(self.fields.system)
         self._write_constants()
-        # A particle has escaped when its centre passes the centre line of the first wall layer, half a spacing
-        # beyond the domain edge: closer than that it is only pressed against the wall and pushed back.
-        self._lo = ti.Vector([x0 - ESCAPE_MARGIN * l0, z0 - ESCAPE_MARGIN * l0])
-        self._hi = ti.Vector([x1 + ESCAPE_MARGIN * l0, z1 + ESCAPE_MARGIN * l0])
+        # A particle has left the domain when its centre passes the centre line of the first wall layer, half a
+        # spacing beyond the domain edge: closer than that it is only pressed against the wall and pushed back.
+        self._lo = (x0 - ESCAPE_MARGIN * l0, z0 - ESCAPE_MARGIN * l0)
+        self._hi = (x1 + ESCAPE_MARGIN * l0, z1 + ESCAPE_MARGIN * l0)
+        self.sinks = sinks if sinks is not None else ParticleSinks([], self._lo, self._hi, l0 * l0, 0.0)
         self.steps = 0
         self.neighbor_builds = 0
         self.last_solve = SolveResult(0, 0.0)
@@ -98,10 +106,10 @@ class MPSSolver(Stage):
 
     # --- neighbours -------------------------------------------------------------------------------------
     def _rebuild_neighbors(self, reorder: bool = False) -> None:
-        n = self.state.count
+        n = self.state.active_count
         if reorder:
             self.neighbors.sort(self.state.x, n)
-            self.reorderer.apply(self.state, self.neighbors.sorted)
+            self.reorderer.apply(self.state, self.neighbors.sorted, n)
         self.neighbors.update(self.state.x, n)
         E.remember_build_positions(self.state, self.fields)
         self.neighbor_builds += 1
@@ -122,12 +130,26 @@ class MPSSolver(Stage):
         P.publish_pressure(st, int(s.clip_negative_pressure))
         E.compute_minimum_pressure(st, nb, f)
         E.correct(st, nb, f, dt)
+        self.remove_departed(time + dt)
         self.steps += 1
         self._health = self._measure_health()
+
+    def particles_changed(self) -> None:
+        """Particles were added to the active slots (re-injected water): rebuild the cell order and neighbours."""
+        self._rebuild_neighbors(reorder=True)
+
+    def remove_departed(self, time: float) -> None:
+        """The water that entered a drain or left the domain by ``time`` [s] leaves the arrays (compacted,
+        neighbours rebuilt)."""
+        if self.sinks.apply(self.state, time):
+            self.reorderer.compact(self.state)
+            self._rebuild_neighbors(reorder=True)
 
     def prepare_pressure_system(self, dt: float) -> int:
         """Run the step up to the assembled PPE (predict, collide, n*, flags, assemble) without solving it."""
         s, st, nb, f = self.settings, self.state, self.neighbors, self.fields
+        for wall in self.moving_walls:
+            wall.move(st, dt)
         self._ensure_neighbors()
         if s.source == "hs_ecs":
             P.remember_start_density(st, nb, f)
@@ -142,21 +164,18 @@ class MPSSolver(Stage):
 
     # --- the stage's reports ------------------------------------------------------------------------------
     def _measure_health(self) -> Health:
-        vmax, bad, out = E.fluid_health(self.state, self._lo, self._hi)
+        vmax, bad = E.fluid_health(self.state)
         if bad > 0 or not np.isfinite(vmax):
             return Health(math.inf, f"non-finite velocity or position in {int(bad)} fluid particles at step "
                           f"{self.steps}; " + TIME_STEP_ADVICE)
-        if out > 0:
-            x0, x1, z0, z1 = self.settings.bounds
-            margin = ESCAPE_MARGIN * self.settings.particle_spacing
-            host = self.particles()
-            p = host.position[host.kind == FLUID]
-            outside = ((p[:, 0] < x0 - margin) | (p[:, 0] > x1 + margin) | (p[:, 1] < z0 - margin)
-                       | (p[:, 1] > z1 + margin))
-            where = p[outside][0]
-            return Health(float(vmax), f"{int(out)} fluid particles left the domain at step {self.steps} (first at "
-                          f"x={where[0]:.4g} m, z={where[1]:.4g} m); enlarge [domain] or close it with walls, or "
-                          + TIME_STEP_ADVICE)
+        sinks = self.sinks
+        if sinks.leaking:
+            where = sinks.first_lost_at or (math.nan, math.nan)
+            bound = (f"more than domain.max_lost_fraction allows ({sinks.max_lost:.3g} m^2)" if sinks.max_lost > 0
+                     else "the domain has no open side")
+            return Health(float(vmax), f"{sinks.lost} fluid particles left the domain by step {self.steps} "
+                          f"({sinks.lost_volume:.3g} m^2 per metre, {bound}; the first at x={where[0]:.4g} m, "
+                          f"z={where[1]:.4g} m); enlarge [domain] or close it with walls, or " + TIME_STEP_ADVICE)
         return Health(float(vmax))
 
     def check_health(self) -> Health:
@@ -170,7 +189,8 @@ class MPSSolver(Stage):
 
     def statistics(self) -> dict[str, float]:
         return {"ppe_iterations": self.last_solve.iterations, "ppe_residual": self.last_solve.residual,
-                "max_speed": self._health.max_speed, "particle_count": self.state.count}
+                "max_speed": self._health.max_speed, "particle_count": self.state.active_count,
+                "drained_volume": self.sinks.drained_volume, "lost_volume": self.sinks.lost_volume}
 
     def particles(self) -> ParticleFrame:
         """The particles in id order (one device-to-host copy), with the mound mask when there are mounds."""

@@ -256,10 +256,11 @@ def solver_datasets(info: RunInfo) -> tuple[StatisticSpec, ...]:
 
 
 def _open_event_log(group: h5py.Group) -> None:
-    """``events/`` of an event probe: one row per event (time, block, displacement, rotation)."""
+    """``events/`` of an event probe: one row per event (time, block, what, displacement, rotation)."""
     events = group.create_group("events")
     _series(events, "time", (), np.float64, "s")
     _series(events, "block", (), h5py.string_dtype(), "1")
+    _series(events, "what", (), h5py.string_dtype(), "1")
     _series(events, "displacement", (), np.float64, "m")
     _series(events, "rotation", (), np.float64, "rad")
 
@@ -267,6 +268,7 @@ def _open_event_log(group: h5py.Group) -> None:
 def _append_event(events: h5py.Group, event) -> None:
     _append(events["time"], event.time)
     _append(events["block"], event.block)
+    _append(events["what"], event.what)
     _append(events["displacement"], event.displacement)
     _append(events["rotation"], event.rotation)
 
@@ -305,3 +307,20 @@ def _checked(array, shape: tuple[int, ...], what: str) -> np.ndarray:
     if array.shape != shape:
         raise ValueError(f"snapshot {what}: expected shape {shape}, got {array.shape}")
     return array
+
+
+def write_table(path, group: str, rows: list[dict]) -> None:
+    """Append a table of results (one dict per row, the same keys) to a closed ``run.h5`` as ``group/<key>``
+    datasets, one value per row (None stored as NaN, strings as UTF-8)."""
+    if not rows:
+        return
+    with h5py.File(path, "a") as f:
+        if group in f:
+            del f[group]
+        g = f.create_group(group)
+        for key in rows[0]:
+            values = [row[key] for row in rows]
+            if all(isinstance(v, str) for v in values):
+                g.create_dataset(key, data=np.array(values, dtype=object), dtype=h5py.string_dtype())
+            else:
+                g.create_dataset(key, data=np.array([np.nan if v is None else v for v in values], dtype=np.float64))

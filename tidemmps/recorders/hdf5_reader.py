@@ -122,8 +122,10 @@ class RunFile:
         key = f"probes/{name}/events"
         time, block = self._read(f"{key}/time"), self._read(f"{key}/block")
         shift, turn = self._read(f"{key}/displacement"), self._read(f"{key}/rotation")
-        return [Event(float(t), name, b.decode() if isinstance(b, bytes) else str(b), float(d), float(r))
-                for t, b, d, r in zip(time, block, shift, turn)]
+        what = self._read(f"{key}/what") if self.has(f"{key}/what") else ["moved"] * len(time)
+        text = [w.decode() if isinstance(w, bytes) else str(w) for w in what]
+        return [Event(float(t), name, b.decode() if isinstance(b, bytes) else str(b), float(d), float(r), w)
+                for t, b, d, r, w in zip(time, block, shift, turn, text)]
 
     @property
     def solver_names(self) -> list[str]:

@@ -119,14 +119,12 @@ class RerunRecorder(Recorder):
         self.recording_id: str | None = None
         self._rec: rr.RecordingStream | None = None
         self._info: RunInfo | None = None
-        self._fluid: np.ndarray | None = None
         self._radius = 0.0
 
     def open(self, info: RunInfo) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._info = info
         kind = np.asarray(info.particle_kind)
-        self._fluid = np.flatnonzero(kind == FLUID)
         self._radius = 0.5 * float(info.particle_spacing)
         stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
         self.recording_id = f"{info.run_name}-{stamp}"
@@ -154,7 +152,10 @@ class RerunRecorder(Recorder):
             x0, x1, z0, z1 = (float(v) for v in info.domain)
             outline = [[x0, z0], [x1, z0], [x1, z1], [x0, z1], [x0, z0]]
             rec.log("world/domain", rr.LineStrips2D([outline], colors=[DOMAIN_COLOR]), static=True)
-        boundary = np.flatnonzero((kind == WALL) | (kind == DUMMY))
+        still = np.ones(len(kind), dtype=bool)
+        if info.moving_particles is not None:
+            still[np.asarray(info.moving_particles, dtype=int)] = False
+        boundary = np.flatnonzero(((kind == WALL) | (kind == DUMMY)) & still)
         if len(boundary):
             colors = np.where((kind[boundary] == DUMMY)[:, None], DUMMY_COLOR, WALL_COLOR).astype(np.uint8)
             position = np.asarray(info.initial_position, dtype=np.float32)[boundary]
@@ -262,7 +263,11 @@ class RerunRecorder(Recorder):
         if position.shape != (info.particle_count, 2) or pressure.shape != (info.particle_count,):
             raise ValueError(f"snapshot position {position.shape} / pressure {pressure.shape} do not match "
                              f"particle_count {info.particle_count}")
-        fluid = self._fluid
+        fluid = np.flatnonzero(np.asarray(particles.kind) == FLUID)  # the water still in the domain
+        if info.moving_particles is not None:
+            moving = np.asarray(info.moving_particles, dtype=int)
+            rec.log("world/moving_walls", rr.Points2D(position[moving].astype(np.float32), colors=[WALL_COLOR],
+                                                      radii=self._radius))
         mask = particles.mound_mask
         in_mound = np.zeros(len(fluid), dtype=bool) if mask is None else np.asarray(mask)[fluid]
         scale = float(info.pressure_color_max)
@@ -336,13 +341,28 @@ def solver_series(info: RunInfo) -> dict[str, str]:
     return {**{spec.name: spec.units for spec in info.statistics}, "dt": "s"}
 
 
+def view_bounds(info: RunInfo) -> tuple[float, float, float, float]:
+    """(x0, x1, z0, z1) [m] the world view opens on: the domain, or in a wave flume (blocks and a wave model) whose
+    blocks take less than half its length, the blocks with room around them (the mound, the structure)."""
+    x0, x1, z0, z1 = (float(v) for v in info.domain)
+    if not info.blocks or info.waves is None:
+        return x0, x1, z0, z1
+    corners = np.vstack([np.asarray(spec.outline, float) + np.asarray(spec.center, float) for spec in info.blocks])
+    bx0, bz0 = corners.min(axis=0)
+    bx1, bz1 = corners.max(axis=0)
+    if bx1 - bx0 >= 0.5 * (x1 - x0):
+        return x0, x1, z0, z1
+    room = max(0.5 * (bx1 - bx0), 0.3)
+    return max(x0, bx0 - room), min(x1, bx1 + room), z0, min(z1, bz1 + room)
+
+
 def build_blueprint(info: RunInfo) -> rrb.Blueprint:
     """The layout embedded in the file: the 2D scene on the left, probe and solver plots stacked on the right.
 
     Probes are grouped into one plot per unit (pressures and water levels differ by orders of magnitude); the
     solver statistics, which differ just as much, get one plot each in a tab group.
     """
-    x0, x1, z0, z1 = (float(v) for v in info.domain)
+    x0, x1, z0, z1 = view_bounds(info)
     margin = _BOUNDS_MARGIN * max(x1 - x0, z1 - z0)
     # Bounds are in the view's (root) space, where y = -z.
     scene = rrb.Spatial2DView(

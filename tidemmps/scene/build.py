@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from tidemmps.contract.kinds import FLUID
 from tidemmps.contract.particles import ParticleSet
 from tidemmps.coupling.outlines import is_convex
 from tidemmps.dem.contact_law import ContactBody, stability_limits
@@ -24,11 +25,14 @@ from tidemmps.scene.geometry import (
     block_walls,
     has_blocks,
     has_fluid,
+    has_interface,
     has_waves,
     particle_set,
+    piston_box,
+    piston_particles,
     support_discs,
 )
-from tidemmps.scene.settings import contact_law, coupling_settings, dem_settings, mps_settings
+from tidemmps.scene.settings import contact_law, coupling_settings, dem_settings, interface_settings, mps_settings
 from tidemmps.simulation import Clock, IterationInterval, Simulation, WallTimeLimit
 
 
@@ -76,7 +80,8 @@ def mound_drag(scene, particle_count: int):
 
 
 def build_stages(scene, particles: ParticleSet | None = None) -> list:
-    """The scene's stages, in the order they advance (the Taichi runtime must be initialised)."""
+    """The scene's stages, in the order they advance (the Taichi runtime must be initialised): with an interface,
+    the wave model and the piston it drives first, so that the MPS steps take the discharge that covers them."""
     shapes = block_shapes(scene)
     check_physics(scene, shapes)
     stages, fluid, blocks = [], None, None
@@ -85,7 +90,20 @@ def build_stages(scene, particles: ParticleSet | None = None) -> list:
 
         particles = particle_set(scene) if particles is None else particles
         body_forces = [mound_drag(scene, particles.count)] if scene.mound else []
-        fluid = MPSSolver(particles, mps_settings(scene), body_forces)
+        piston = None
+        if has_interface(scene):
+            from tidemmps.mps.moving_wall import MovingWall
+
+            check_interface_water(scene, particles)
+            piston = MovingWall(piston_particles(scene, particles), particles.count)
+        fluid = MPSSolver(particles, mps_settings(scene), body_forces, [piston] if piston is not None else [],
+                          fluid_sinks(scene, particles))
+        if piston is not None:
+            from tidemmps.coupling.waves_fluid import interface_stages
+            from tidemmps.scene.wave_model import wave_model
+
+            stages += interface_stages(fluid, lambda surface: wave_model(scene, surface), piston,
+                                       interface_settings(scene))
         stages.append(fluid)
     if shapes:
         from tidemmps.dem.solver import DEMSolver
@@ -100,11 +118,42 @@ def build_stages(scene, particles: ParticleSet | None = None) -> list:
         stages.append(coupling)
     if blocks is not None:
         stages.append(blocks)
-    if has_waves(scene):
+    if has_waves(scene) and not has_interface(scene):
         from tidemmps.scene.wave_model import wave_model
 
         stages.append(wave_model(scene))
     return stages
+
+
+def fluid_sinks(scene, particles: ParticleSet):
+    """The scene's drains and open domain sides, the lost volume bounded by ``domain.max_lost_fraction`` of the
+    water at the start."""
+    from tidemmps.mps.sinks import ParticleSinks
+    from tidemmps.mps.solver import ESCAPE_MARGIN
+
+    d, l0 = scene.domain, scene.mps.particle_spacing
+    margin = ESCAPE_MARGIN * l0
+    water = particles.count_of(FLUID) * l0 * l0
+    return ParticleSinks([drain.box() for drain in scene.drain], (d.x_min - margin, d.z_min - margin),
+                         (d.x_max + margin, d.z_max + margin), l0 * l0, d.max_lost_fraction * water)
+
+
+def check_interface_water(scene, particles: ParticleSet) -> None:
+    """The MPS water beside the interface stands at the wave model's still-water level over its depth there
+    (SceneError on ``interface`` otherwise)."""
+    b, l0 = scene.boussinesq, scene.mps.particle_spacing
+    x_i = b.x_max
+    box = piston_box(scene)
+    x, z = particles.position[:, 0], particles.position[:, 1]
+    column = (particles.kind == FLUID) & (x > x_i) & (x < x_i + 2 * l0)
+    if not column.any():
+        raise SceneError(scene.source_path, "interface", f"no MPS water beside the interface x_I = {x_i:g} m: the "
+                         "[[fluid]] regions must start there")
+    top, bottom = z[column].max() + 0.5 * l0, z[column].min() - 0.5 * l0
+    if abs(top - b.still_water_level) > 0.5 * l0 or abs(bottom - box.z_min) > 0.5 * l0:
+        raise SceneError(scene.source_path, "interface", f"the MPS water beside x_I = {x_i:g} m stands from "
+                         f"z = {bottom:.4g} to {top:.4g} m; the wave model's water there from {box.z_min:.4g} "
+                         f"(the still-water level less its depth) to {b.still_water_level:.4g} m: make them agree")
 
 
 def probe_context(scene, stages) -> ProbeContext:
@@ -116,8 +165,12 @@ def probe_context(scene, stages) -> ProbeContext:
         particle_spacing=scene.mps.particle_spacing, floor=scene.domain.z_min,
         block_names=tuple(s.name for s in shapes), block_centers=np.array([s.center for s in shapes]).reshape(-1, 2),
         block_angles=np.array([s.angle for s in shapes]), block_spacing=block_spacing(scene),
+        block_thickness=np.array([np.ptp(s.outline, axis=0).min() for s in shapes]),
+        block_reach=np.array([np.linalg.norm(s.outline, axis=1).max() for s in shapes]),
+        block_density=np.array([s.density for s in shapes]),
         wave_x=waves.grid.x if waves is not None else None,
-        still_water_level=waves.settings.still_water_level if waves is not None else 0.0)
+        still_water_level=waves.settings.still_water_level if waves is not None else 0.0,
+        interface_x=scene.boussinesq.x_max if has_interface(scene) else None)
 
 
 def build_simulation(scene, particles: ParticleSet | None = None) -> Simulation:

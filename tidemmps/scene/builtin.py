@@ -5,7 +5,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-DEFAULT_SCENE = "dam_break"
+DEFAULT_SCENE = "caisson_mound_blocks"
 
 
 def builtin_scene_names() -> list[str]:

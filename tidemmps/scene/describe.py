@@ -44,7 +44,7 @@ def describe(scene) -> dict:
         "preconditioner": m.preconditioner, "source": m.source,
         "gradient": m.gradient, "gradient_correction": m.gradient_correction,
         "fluid": geometry.has_fluid(scene), "blocks": describe_blocks(scene, shapes), "waves": describe_waves(scene),
-        "coupling": describe_coupling(scene, shapes),
+        "coupling": describe_coupling(scene, shapes), "interface": describe_interface(scene),
         "mounds": [{"name": mound.name, "porosity": mound.porosity,
                     "drag_constant_per_m": mound_drag_coefficient(mound.drag_coefficient, mound.porosity, l0)}
                    for mound in scene.mound],
@@ -58,6 +58,21 @@ def describe_coupling(scene, shapes) -> dict | None:
     c = coupling_settings(scene, [s.name for s in shapes])
     return {"mode": c.mode, "alpha_b": c.alpha_b, "band_width_m": c.band_width, "drag_constant_per_m": c.drag_constant,
             "drag_reaction": c.drag_reaction}
+
+
+def describe_interface(scene) -> dict | None:
+    """Where the wave model meets the MPS water, how often they exchange and how far the piston may travel;
+    ``None`` without an ``[interface]``."""
+    if not geometry.has_interface(scene):
+        return None
+    i, box = scene.interface, geometry.piston_box(scene)
+    wave_dt = describe_wave_model(scene)["dt_s"]
+    return {"mode": i.mode, "x_m": box.x_max, "depth_m": scene.boussinesq.still_water_level - box.z_min,
+            "exchange_interval_s": wave_dt, "mps_steps_per_exchange": math.ceil(wave_dt / scene.time.dt - 1e-9),
+            "piston_thickness_m": box.x_max - box.x_min, "stroke_m": i.max_stroke,
+            "stroke_range_m": (box.x_max - i.max_stroke, box.x_max + i.max_stroke),
+            "level_strip_m": (box.x_max + i.level_offset * scene.mps.particle_spacing,
+                              box.x_max + (i.level_offset + i.level_width) * scene.mps.particle_spacing)}
 
 
 def describe_blocks(scene, shapes) -> dict | None:

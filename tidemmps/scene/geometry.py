@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tidemmps.contract.kinds import FLUID
 from tidemmps.contract.particles import ParticleSet
 from tidemmps.geometry.blocks import (
     BlockShape,
@@ -51,9 +52,51 @@ def has_waves(scene) -> bool:
     return scene.boussinesq is not None
 
 
+def has_interface(scene) -> bool:
+    """The wave model joined to the MPS water: an ``[interface]`` table."""
+    return scene.interface is not None
+
+
+def is_wave_gauge(scene, probe) -> bool:
+    """A ``water_level`` probe that reads the wave grid: in a wave scene, seaward of any interface."""
+    if probe.kind != "water_level" or not has_waves(scene):
+        return False
+    return not has_interface(scene) or probe.x <= scene.boussinesq.x_max
+
+
+def piston_thickness(scene) -> float:
+    """The interface piston's thickness [m]: its WALL and DUMMY layers."""
+    m = scene.mps
+    return wall_layer_counts(m.radius_density, m.radius_laplacian)[1] * m.particle_spacing
+
+
+def interface_depth(scene) -> float:
+    """The wave model's still-water depth at the interface x_I [m]."""
+    b = scene.boussinesq
+    return float(np.interp(b.x_max, *np.asarray(b.profile(), float).T))
+
+
+def piston_box(scene) -> Box:
+    """The piston at the start: from x_I − thickness to x_I, from the floor at the interface (the still-water
+    level less the wave model's depth there) to above the domain."""
+    b = scene.boussinesq
+    x_i = b.x_max
+    floor = b.still_water_level - interface_depth(scene)
+    top = scene.domain.z_max + piston_thickness(scene)
+    return Box(x_i - piston_thickness(scene), x_i, floor, top)
+
+
 def mps_walls(scene) -> list[Wall]:
-    """What the water sees as solid: the ``[[wall]]`` tables, then the outlines of ``solid`` blocks."""
-    return [wall(w) for w in scene.wall] + [Polygon(s.world_outline()) for s in block_shapes(scene) if s.solid]
+    """What the water sees as solid: the ``[[wall]]`` tables, the outlines of ``solid`` blocks, the interface piston."""
+    walls = [wall(w) for w in scene.wall] + [Polygon(s.world_outline()) for s in block_shapes(scene) if s.solid]
+    return walls + ([piston_box(scene)] if has_interface(scene) else [])
+
+
+def piston_particles(scene, particles: ParticleSet) -> np.ndarray:
+    """Ids of the wall and dummy particles of the interface piston (inside its box; the floor below stays)."""
+    box = piston_box(scene)
+    inside = box.contains(particles.position) & (particles.position[:, 1] > box.z_min)
+    return np.flatnonzero(inside & (particles.kind != FLUID))
 
 
 def particle_set(scene) -> ParticleSet:

@@ -8,7 +8,7 @@ import numpy as np
 from tidemmps.contract.kinds import FLUID
 from tidemmps.contract.particles import ParticleSet
 from tidemmps.contract.run_info import BlockSpec, RunInfo, WaveGridSpec
-from tidemmps.scene.geometry import block_walls, support_discs
+from tidemmps.scene.geometry import block_walls, has_interface, piston_particles, support_discs
 from tidemmps.scene.loader import resolved_toml
 from tidemmps.version import __version__
 
@@ -32,7 +32,8 @@ def pressure_color_max(scene, particles: ParticleSet) -> float:
 def block_specs(simulation) -> tuple[BlockSpec, ...]:
     if not simulation.has_stage("blocks"):
         return ()
-    return tuple(BlockSpec(s.name, s.outline, s.offsets, s.mass, s.inertia, s.density, s.fixed)
+    return tuple(BlockSpec(s.name, s.outline, s.offsets, s.mass, s.inertia, s.density, s.fixed,
+                           tuple(float(v) for v in s.center))
                  for s in simulation.stage("blocks").shapes)
 
 
@@ -76,4 +77,5 @@ def run_info(scene, particles: ParticleSet, simulation, git_commit: str = "unkno
         contact_arrows=scene.output.contact_arrows,
         mound_polygons=tuple(np.asarray(m.points, float) for m in scene.mound),
         coupled=simulation.has_stage("fluid_blocks"), alpha_b=scene.coupling.effective_alpha_b,
-        waves=wave_grid_spec(scene, simulation))
+        waves=wave_grid_spec(scene, simulation),
+        moving_particles=piston_particles(scene, particles) if has_interface(scene) else None)

@@ -20,11 +20,11 @@ from tidemmps.geometry.blocks import BlockShape
 from tidemmps.scene.base import inline_toml, table_model
 from tidemmps.scene.blocks import Block, BlockPolygon, BlockRectangle, BlockRow, DEMConfig, Support
 from tidemmps.scene.coupling import CouplingConfig, Mound
-from tidemmps.scene.geometry import block_spacing, entry_shapes, has_fluid
+from tidemmps.scene.geometry import block_spacing, entry_shapes, has_fluid, is_wave_gauge, piston_thickness
 from tidemmps.scene.overlaps import check_placement
 from tidemmps.scene.probes import ProbeEntry
 from tidemmps.scene.regions import FluidBox, FluidPolygon, FluidRegion, WallBox, WallPolygon, WallPolyline, WallRegion
-from tidemmps.scene.waves import BoussinesqConfig, WaveMaker
+from tidemmps.scene.waves import BoussinesqConfig, InterfaceConfig, WaveMaker
 
 __all__ = [
     "SCHEMA_VERSION", "LIST_VARIANTS", "Scene", "DomainConfig", "TimeConfig", "PhysicsConfig", "MPSConfig",
@@ -40,12 +40,16 @@ DOMAIN_TOLERANCE_REL = 1e-9
 
 
 class DomainConfig(SceneModel):
-    """``[domain]``: the computational box [m]; particles leaving it stop the run."""
+    """``[domain]``: the computational box [m]. A water particle that leaves it (spray over an open top, a jet out
+    of an open end) is removed and its volume counted as lost; more than ``max_lost_fraction`` lost stops the run."""
 
     x_min: float = Field(0.0, description="Left edge of the computational box [m].")
     x_max: float = Field(1.0, description="Right edge [m]; must be > x_min.")
     z_min: float = Field(0.0, description="Bottom edge [m] (z points up).")
     z_max: float = Field(1.0, description="Top edge [m]; must be > z_min.")
+    max_lost_fraction: float = Field(0.001, ge=0, le=1, description="Largest share of the water at the start that "
+                                     "may leave through the domain's sides before the run stops as a leak [-]; 0 = "
+                                     "the first particle out stops it.")
     _check_max = field_validator("x_max", "z_max")(require_above_min)
 
     def within(self, value: float, low: float, high: float) -> bool:
@@ -60,6 +64,21 @@ class DomainConfig(SceneModel):
     def describe(self) -> str:
         """The box as text, e.g. ``[0, 0.584] x [0, 0.6]``."""
         return f"[{self.x_min:g}, {self.x_max:g}] x [{self.z_min:g}, {self.z_max:g}]"
+
+
+class Drain(SceneModel):
+    """``[[drain]]``: a box that removes the water entering it, counted as overtopping (the drainage channel behind a
+    caisson's crown). The drain must not overlap the water at the start."""
+
+    name: str = Field("", description="Name in the statistics; default drain<index>.")
+    x_min: float = Field(description="Left edge [m].")
+    x_max: float = Field(description="Right edge [m]; must be > x_min.")
+    z_min: float = Field(description="Bottom edge [m].")
+    z_max: float = Field(description="Top edge [m]; must be > z_min.")
+    _check_max = field_validator("x_max", "z_max")(require_above_min)
+
+    def box(self) -> tuple[float, float, float, float]:
+        return (self.x_min, self.x_max, self.z_min, self.z_max)
 
 
 class TimeConfig(SceneModel):
@@ -203,8 +222,12 @@ class Scene(SceneModel):
     block_row: list[BlockRow] = Field(default_factory=list, description="Rows and layers of equal blocks along a line.")
     support: list[Support] = Field(default_factory=list, description="Fixed rows of support discs for blocks.")
     mound: list[Mound] = Field(default_factory=list, description="Permeable rubble mounds (porous drag on water).")
+    drain: list[Drain] = Field(default_factory=list, description="Boxes that remove the water entering them "
+                               "(overtopping drains).")
     boussinesq: BoussinesqConfig | None = Field(None, description="Offshore wave model; unset = none.")
     wave_maker: list[WaveMaker] = Field(default_factory=list, description="Wave makers of the Boussinesq model.")
+    interface: InterfaceConfig | None = Field(None, description="Piston interface joining the wave model to the MPS "
+                                              "water; unset = none (the wave model then runs alone).")
     _source_path: str = PrivateAttr("<dict>")
 
     @property
@@ -236,6 +259,7 @@ class Scene(SceneModel):
             for index, region in enumerate(regions):
                 if not all(domain.contains(x, z) for x, z in region.corners()):
                     raise SceneValueError(f"{key}[{index}]", f"region lies outside the domain {domain.describe()}")
+        self._check_drains()
         placed = self._check_blocks()
         blocks = {shape.name for _, shape in placed}
         self._check_waves(blocks)
@@ -246,11 +270,11 @@ class Scene(SceneModel):
             if probe.name in seen:
                 raise SceneValueError(f"probe[{index}].name", f"duplicate probe name '{probe.name}'")
             seen.add(probe.name)
-            if self.boussinesq is not None and probe.kind == "water_level":
+            gauge = is_wave_gauge(self, probe)
+            if gauge:
                 self._check_gauge_position(index, probe)
             else:
                 self._check_probe_position(index, probe)
-            gauge = probe.kind == "water_level" and self.boussinesq is not None
             if probe.needs_water and not gauge and not has_fluid(self):
                 raise SceneValueError(f"probe[{index}].kind", f"'{probe.kind}' reads the MPS water; the scene has none "
                                       "([[fluid]] or a filled [[mound]])")
@@ -262,6 +286,21 @@ class Scene(SceneModel):
                     raise SceneValueError(f"probe[{index}].{key}", f"no block named '{name}'")
         check_placement(self, placed)
         return self
+
+    def _check_drains(self) -> None:
+        """Each drain touches the domain, needs MPS water, and overlaps no fluid region at the start."""
+        domain = self.domain
+        for index, drain in enumerate(self.drain):
+            if not has_fluid(self):
+                raise SceneValueError(f"drain[{index}]", "a drain removes MPS water; the scene has none")
+            if drain.x_max <= domain.x_min or drain.x_min >= domain.x_max or drain.z_max <= domain.z_min \
+                    or drain.z_min >= domain.z_max:
+                raise SceneValueError(f"drain[{index}]", f"lies outside the domain {domain.describe()}")
+            for f, region in enumerate(self.fluid):
+                xs, zs = zip(*region.corners())
+                if min(xs) < drain.x_max and max(xs) > drain.x_min and min(zs) < drain.z_max and max(zs) > drain.z_min:
+                    raise SceneValueError(f"drain[{index}]", f"overlaps the water of fluid[{f}] at the start: a drain "
+                                          "takes the water that overtops, not the water at rest")
 
     def _check_blocks(self) -> list[tuple[str, BlockShape]]:
         """Blocks buildable on the d0 lattice, uniquely named, inside the domain; returns every block with the key
@@ -296,14 +335,40 @@ class Scene(SceneModel):
         if waves is None:
             if self.wave_maker:
                 raise SceneValueError("wave_maker[0]", "wave makers need a [boussinesq] table")
+            if self.interface is not None:
+                raise SceneValueError("interface", "an interface needs a [boussinesq] wave model")
             return
-        if has_fluid(self) or blocks:
-            raise SceneValueError("boussinesq", "the wave model runs on its own for now: coupling it to MPS water "
-                                  "and blocks is not built yet (remove [[fluid]], mounds and blocks, or [boussinesq])")
+        if (has_fluid(self) or blocks) and self.interface is None:
+            raise SceneValueError("boussinesq", "a wave model with MPS water or blocks needs an [interface] joining "
+                                  "them (or remove [boussinesq])")
+        if self.interface is not None:
+            self._check_interface()
         for index, maker in enumerate(self.wave_maker):
             if not waves.x_min + waves.sponge_left < maker.x < waves.x_max - waves.sponge_right:
                 raise SceneValueError(f"wave_maker[{index}].x", f"{maker.x:g} must lie on the wave grid "
                                       f"[{waves.x_min:g}, {waves.x_max:g}] outside the sponges")
+
+    def _check_interface(self) -> None:
+        """The MPS water lies landward of x_I = boussinesq.x_max, the piston can travel its stroke inside the domain,
+        and the interface end of the wave grid has no sponge."""
+        waves, interface, domain = self.boussinesq, self.interface, self.domain
+        x_i = waves.x_max
+        if not has_fluid(self):
+            raise SceneValueError("interface", "the interface needs MPS water ([[fluid]]) landward of it")
+        if waves.sponge_right > 0.0:
+            raise SceneValueError("boussinesq.sponge_right", "must be 0 with an [interface]: the right end of the "
+                                  "wave grid is open to the MPS domain")
+        for index, region in enumerate(self.fluid):
+            if min(x for x, _ in region.corners()) < x_i - 1e-9:
+                raise SceneValueError(f"fluid[{index}]", f"the MPS water must lie landward of the interface x_I = "
+                                      f"boussinesq.x_max = {x_i:g} m")
+        reach = x_i - piston_thickness(self) - interface.max_stroke
+        if domain.x_min > reach + 1e-9:
+            raise SceneValueError("interface.max_stroke", f"the piston may travel to x = {reach:g} m, outside the "
+                                  f"domain (x_min = {domain.x_min:g}): lower it or set domain.x_min <= {reach:g}")
+        if not domain.x_min < x_i < domain.x_max:
+            raise SceneValueError("boussinesq.x_max", f"the interface x_I = {x_i:g} m must lie inside the domain "
+                                  f"{domain.describe()}")
 
     def _check_gauge_position(self, index: int, probe) -> None:
         waves = self.boussinesq

@@ -8,10 +8,11 @@ fields that are derived from several keys (spacings in metres, domain bounds) as
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 from tidemmps.boussinesq.settings import BoussinesqSettings
-from tidemmps.coupling.settings import CouplingSettings
+from tidemmps.coupling.settings import CouplingSettings, InterfaceSettings
 from tidemmps.dem.contact_law import ContactLaw, block_law
 from tidemmps.dem.settings import DEMSettings
 from tidemmps.geometry.lattice import wall_layer_counts
@@ -75,7 +76,30 @@ def coupling_settings(scene, block_names: list[str]) -> CouplingSettings:
 
 
 def wave_settings(scene, sponge) -> BoussinesqSettings:
-    return settings_from(BoussinesqSettings, scene.boussinesq, scene.physics, dt_max=scene.time.dt, sponge=sponge)
+    """The wave model's Δt is at most ``time.dt``, or with an interface its ``exchange_interval``."""
+    dt_max = scene.interface.exchange_interval if scene.interface is not None else scene.time.dt
+    return settings_from(BoussinesqSettings, scene.boussinesq, scene.physics, dt_max=dt_max, sponge=sponge)
+
+
+def interface_settings(scene) -> InterfaceSettings:
+    return settings_from(InterfaceSettings, scene.interface, scene.boussinesq, x=scene.boussinesq.x_max,
+                         fluid_spacing=scene.mps.particle_spacing, celerity=interface_celerity(scene))
+
+
+def interface_celerity(scene) -> float:
+    """c [m/s] of the open end: the wave model's linear phase speed at the interface depth for
+    ``interface.absorption_period`` (0: the longest wave-maker period), or √(g h_I) without a period."""
+    from tidemmps.boussinesq import dispersion
+    from tidemmps.scene.geometry import interface_depth
+    from tidemmps.scene.wave_model import maker_period
+
+    g, depth = scene.physics.gravity, interface_depth(scene)
+    periods = [p for p in (maker_period(m) for m in scene.wave_maker) if p]
+    period = scene.interface.absorption_period or (max(periods) if periods else 0.0)
+    if not period:
+        return math.sqrt(g * depth)
+    omega = 2.0 * math.pi / period
+    return omega / dispersion.wavenumber(omega, depth, g, scene.boussinesq.dispersion)
 
 
 @dataclass(frozen=True)

@@ -77,11 +77,12 @@ def wave_sources(scene, grid: WaveGrid):
     return sources
 
 
-def wave_model(scene) -> BoussinesqSolver:
-    """The Boussinesq solver of ``scene``, with its wave makers and any solitary initial waves in place."""
+def wave_model(scene, interface=None) -> BoussinesqSolver:
+    """The Boussinesq solver of ``scene``, with its wave makers and any solitary initial waves in place;
+    ``interface``: the MPS surface beside the piston, the open right end's elevation (docs/physics.md §9)."""
     grid = wave_grid(scene)
     settings = wave_settings(scene, sponge(scene, grid))
-    solver = BoussinesqSolver(grid, settings, wave_sources(scene, grid))
+    solver = BoussinesqSolver(grid, settings, wave_sources(scene, grid), interface=interface)
     for m in scene.wave_maker:
         if m.kind == "solitary" and m.generation == "initial":
             eta, discharge = solitary_initial(grid, m.x, m.height, settings.gravity, 0.5 * solver.dt)
@@ -96,7 +97,7 @@ def describe_wave_model(scene) -> dict:
     b, g = scene.boussinesq, scene.physics.gravity
     grid = wave_grid(scene)
     h_max = float(grid.depth.max())
-    dt = stable_time_step(grid, b.courant, scene.time.dt, g)
+    dt = stable_time_step(grid, b.courant, wave_settings(scene, None).dt_max, g)
     makers = []
     for m in scene.wave_maker:
         period = maker_period(m)

@@ -1,7 +1,10 @@
-"""Scene tables of the offshore wave model: ``[boussinesq]`` and ``[[wave_maker]]``.
+"""Scene tables of the offshore wave model: ``[boussinesq]``, ``[[wave_maker]]`` and ``[interface]``.
 
 A scene with a ``[boussinesq]`` table builds the 1-D modified Boussinesq model on its own grid, from
-``x_min`` to ``x_max``; ``water_level`` probes of a scene without MPS water read its surface elevation.
+``x_min`` to ``x_max``; ``water_level`` probes of a scene without MPS water read its surface elevation. With MPS
+water the scene needs an ``[interface]``: the grid's right end ``x_max`` is then the interface x_I, where a piston
+of wall particles joins it to the MPS domain (docs/physics.md §9); ``water_level`` probes seaward of x_I read the
+wave grid, the others the MPS water.
 """
 
 from __future__ import annotations
@@ -126,3 +129,28 @@ class SolitaryWaveMaker(_WaveMaker):
 
 
 WaveMaker = Annotated[Union[RegularWaveMaker, IrregularWaveMaker, SolitaryWaveMaker], Field(discriminator="kind")]
+
+
+class InterfaceConfig(SceneModel):
+    """``[interface]``: the two-way piston interface between the wave model's right end (x_I = boussinesq.x_max)
+    and the MPS domain (docs/physics.md §9): the Boussinesq discharge there moves a piston of wall particles, the
+    MPS surface beside the piston is the wave model's boundary elevation."""
+
+    mode: Literal["two_way", "one_way"] = Field("two_way", description="two_way: the MPS surface beside the "
+                                                "piston is the wave model's end elevation, so that waves reflected "
+                                                "in the MPS domain leave offshore; one_way: the wave model's end "
+                                                "absorbs passively and the piston absorbs the reflected wave "
+                                                "actively (docs/physics.md §9.3).")
+    exchange_interval: float = Field(0.005, gt=0, description="Boussinesq step between exchanges [s]; the wave "
+                                     "model's dt is the smaller of this and its Courant limit. Below T/100.")
+    level_offset: float = Field(0.5, ge=0, description="Distance from the piston face to the strip where the MPS "
+                                "surface is measured, in l0 [-].")
+    level_width: float = Field(4.0, ge=2, description="Width of that strip in l0; the elevation is the water's "
+                               "depth there (its particles weighted by a hat over the strip) less the still depth [-].")
+    absorption_period: float = Field(0.0, ge=0, description="Wave period whose phase speed c the open end and the "
+                                     "piston's absorption use to let waves out [s]; 0 = the longest wave-maker "
+                                     "period (the long-wave speed sqrt(g h) without one).")
+    reinject: bool = Field(True, description="Put the water that leaves the MPS domain (drains, open sides) back "
+                           "beside the piston, a column at a time, so that the piston does not march landward.")
+    max_stroke: float = Field(0.3, gt=0, description="Largest piston travel from its start either way [m]; a "
+                              "piston beyond it stops the run. The domain must reach that far seaward.")

@@ -33,7 +33,7 @@ def run_bench(out_dir: Path, resolutions: list[int], steps: int, threads: int = 
     if suite in ("all", "dem"):
         baseline = _baseline(mps_rows, max(resolutions), steps)
         written += dem.run_dem_suite(out_dir, block_counts, steps, baseline)
-        written += dem.run_coupling_suite(out_dir, [n for n in block_counts if n <= 100], steps)
+        written += dem.run_coupling_suite(out_dir, block_counts, steps)
     if suite in ("all", "waves"):
         written += waves.run_waves_suite(out_dir, steps, _baseline(mps_rows, max(resolutions), steps))
     return written

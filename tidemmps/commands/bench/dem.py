@@ -3,8 +3,8 @@
 The bench scene is a bed of 8 × 4-particle blocks (32 particles each, d0 = 1 cm, the paper's contact constants,
 friction 0.6) in two layers on a floor, settling under gravity, so that every block is in contact with the floor
 or the layer below and with its neighbours. Timing starts after a warm-up that compiles the kernels. Also the
-water–block coupling (overlap drag + band force) for 10 and 100 fixed blocks in a still tank, as a fraction of the
-whole coupled step.
+water–block coupling (overlap drag and band force, each timed) for the same block counts, fixed in a still tank,
+as a fraction of the whole coupled step.
 """
 
 from __future__ import annotations
@@ -84,13 +84,20 @@ def bench_coupling(block_count: int, steps: int) -> dict:
     wall = time.perf_counter() - start
     dt = sim.clock.dt(sim.stages)
     start = time.perf_counter()
-    for _ in range(steps):  # the coupling's two kernels again on the last state (still water: nothing moves)
+    for _ in range(steps):  # the coupling's two parts again on the last state (still water: nothing moves)
         coupling.apply(fluid.state, fluid.neighbors, dt)
+    drag_wall = time.perf_counter() - start
+    start = time.perf_counter()
+    for _ in range(steps):
         coupling.advance(dt, sim.time)
-    coupling_wall = time.perf_counter() - start
-    return {"blocks": block_count, "fluid_particles": fluid.counts()["fluid"], "particles": fluid.state.count,
-            "steps": steps, "ms_per_step": 1e3 * wall / steps, "coupling_ms_per_step": 1e3 * coupling_wall / steps,
-            "coupling_fraction_of_step": coupling_wall / wall}
+    band_wall = time.perf_counter() - start
+    water = fluid.counts()["fluid"]
+    return {"blocks": block_count, "fluid_particles": water, "particles": fluid.state.count,
+            "steps": steps, "ms_per_step": 1e3 * wall / steps,
+            "coupling_ms_per_step": 1e3 * (drag_wall + band_wall) / steps,
+            "drag_ms_per_step": 1e3 * drag_wall / steps, "band_ms_per_step": 1e3 * band_wall / steps,
+            "band_ns_per_water_particle": 1e9 * band_wall / (steps * water),
+            "coupling_fraction_of_step": (drag_wall + band_wall) / wall}
 
 
 def run_coupling_suite(out_dir: Path, block_counts, steps: int) -> list[Path]:
@@ -99,8 +106,10 @@ def run_coupling_suite(out_dir: Path, block_counts, steps: int) -> list[Path]:
         row = bench_coupling(count, steps)
         rows.append(row)
         print(f"coupling, {count} blocks in water ({row['particles']} MPS particles): {row['ms_per_step']:.1f} ms "
-              f"per step, of which the coupling (drag + band force) {row['coupling_ms_per_step']:.2f} ms = "
-              f"{100 * row['coupling_fraction_of_step']:.1f} %", flush=True)
+              f"per step, of which the coupling {row['coupling_ms_per_step']:.2f} ms = "
+              f"{100 * row['coupling_fraction_of_step']:.1f} % (overlap drag {row['drag_ms_per_step']:.2f} ms, band "
+              f"force {row['band_ms_per_step']:.2f} ms = {row['band_ns_per_water_particle']:.0f} ns per water "
+              "particle)", flush=True)
     return [write_csv(out_dir / "bench_coupling.csv", rows)] if rows else []
 
 

@@ -8,6 +8,7 @@ scene reference pick it up from here (``docs/architecture.md``, "Adding a probe"
 
 from tidemmps.diagnostics.probes.base import Probe, ProbeContext, ProbeTable
 from tidemmps.diagnostics.probes.block_motion import BlockMotionProbe
+from tidemmps.diagnostics.probes.block_pickup import BlockPickupProbe
 from tidemmps.diagnostics.probes.block_pose import BlockPoseProbe
 from tidemmps.diagnostics.probes.column_height import ColumnHeightProbe
 from tidemmps.diagnostics.probes.front import FrontProbe
@@ -17,7 +18,7 @@ from tidemmps.diagnostics.probes.water_level import WaterLevelProbe
 
 # The registered probe kinds, in the order the scene reference lists them.
 PROBE_TYPES: tuple[type[Probe], ...] = (PressureProbe, VelocityProbe, WaterLevelProbe, FrontProbe, ColumnHeightProbe,
-                                        BlockPoseProbe, BlockMotionProbe)
+                                        BlockPoseProbe, BlockMotionProbe, BlockPickupProbe)
 PROBES_BY_KIND: dict[str, type[Probe]] = {probe.kind: probe for probe in PROBE_TYPES}
 
 

@@ -40,7 +40,8 @@ class ProbeContext:
 
     ``particle_spacing`` l0 [m]; ``floor`` the domain's z_min [m]; the blocks in solver order (names, initial
     centroids [B, 2] m and angles [B] rad, their lattice spacing d0 [m]); ``wave_x`` the Boussinesq cell centres
-    [m] and ``still_water_level`` [m] when the scene has a wave model.
+    [m] and ``still_water_level`` [m] when the scene has a wave model, ``interface_x`` x_I [m] when that model is
+    joined to MPS water.
     """
 
     particle_spacing: float
@@ -49,8 +50,12 @@ class ProbeContext:
     block_centers: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     block_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
     block_spacing: float = 0.0
+    block_thickness: np.ndarray = field(default_factory=lambda: np.zeros(0))  # smaller side of each block [m]
+    block_reach: np.ndarray = field(default_factory=lambda: np.zeros(0))      # centroid to farthest corner [m]
+    block_density: np.ndarray = field(default_factory=lambda: np.zeros(0))    # [kg/m³]
     wave_x: np.ndarray | None = None
     still_water_level: float = 0.0
+    interface_x: float | None = None
 
 
 class Probe:

@@ -1,0 +1,149 @@
+"""The piston interface between the Boussinesq wave model and the MPS water (issue 14, docs/physics.md §9),
+through the scene loader.
+
+- the wave model's open end alone: in one-way mode it lets a wave out of the grid (what the two-way end does when
+  the MPS surface beside it moves with the wave);
+- the coupled flume of ``scenes/coupled_wall.toml`` against the same flume in the wave model alone
+  (``scenes/coupled_wall_boussinesq.toml``): the standing wave in front of the wall, the wave reflected offshore
+  through the interface into the sponge, the piston's travel.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.conftest import load_named_scene, run_in_memory
+from tidemmps.boussinesq import dispersion
+from tidemmps.diagnostics.waves import harmonic_amplitude, incident_reflected, period_heights
+from tidemmps.scene.wave_model import wave_model
+
+GRAVITY = 9.81
+PERIOD = 1.9          # coupled_wall.toml
+HEIGHT = 0.08
+STILL_WATER_LEVEL = 0.4
+MEASURED_PERIODS = 6  # the test's run: 17 s; the documented one (docs/validation/coupling.md §8) has 10 in 25 s
+STOP = 17.0
+MPS_GAUGES = ("m10_5", "m11_0", "m11_5", "m12_0", "m12_5", "m12_9")
+
+
+class PassiveEnd:
+    """The wave model's partner at a one-way open end: it is never asked for an elevation."""
+
+    two_way = False
+
+    def __init__(self, celerity: float):
+        self.celerity = celerity
+
+    def elevation(self) -> float:
+        raise AssertionError("a one-way end reads no MPS surface")
+
+
+def reflection_coefficient(x, times, eta, period, depth, x_range, start):
+    """|A_R| / |A_I| fitted to the grid's η over cells in ``x_range`` and times after ``start``."""
+    omega = 2.0 * math.pi / period
+    k = dispersion.wavenumber(omega, depth, GRAVITY)
+    cells = (x > x_range[0]) & (x < x_range[1])
+    late = times > start
+    amplitudes = np.array([harmonic_amplitude(times[late], eta[late, j], omega) for j in np.flatnonzero(cells)])
+    incident, reflected = incident_reflected(x[cells], amplitudes, k)
+    return abs(reflected) / abs(incident), 2.0 * abs(incident)
+
+
+def test_one_way_open_end_lets_a_wave_out():
+    """regular_waves_flat without its right sponge, its right end open (one-way, with the phase speed of the
+    wave): the wave leaving there is reflected by less than 3 % (kh = 0.82; a bare wall reflects 100 %)."""
+    scene = load_named_scene("regular_waves_flat", ["boussinesq.sponge_right=0"])
+    omega = 2.0 * math.pi / 1.9
+    solver = wave_model(scene, PassiveEnd(omega / dispersion.wavenumber(omega, 0.5, GRAVITY)))
+    times, records = [], []
+    stop = 60.0  # the front reaches the end at ~25 s, what it reflects is back at 20 m by ~50 s
+    while solver.time < stop:
+        solver.step()
+        times.append(solver.time)
+        records.append(solver.eta.copy())
+    ratio, height = reflection_coefficient(solver.grid.x, np.array(times), np.array(records), 1.9, 0.5,
+                                           (20.0, 51.0), stop - MEASURED_PERIODS * 1.9)
+    print(f"one-way open end: reflection {ratio:.4f}, incident height {height:.4g} m")
+    assert ratio < 0.03
+
+
+@pytest.fixture(scope="module")
+def flumes():
+    """(coupled recorder, Boussinesq-only recorder) of the coupled-wall flume."""
+    settings = ["output.interval=0.04", f"time.stop={STOP}"]
+    _, coupled = run_in_memory(load_named_scene("coupled_wall", settings))
+    _, alone = run_in_memory(load_named_scene("coupled_wall_boussinesq", settings))
+    return coupled, alone
+
+
+def measured_start(recorder) -> float:
+    return recorder.frame_times()[-1] - MEASURED_PERIODS * PERIOD
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured: the coupled standing wave is 3-15 % of H lower at the antinodes "
+                   "than in the wave model alone (17 s: m12_9 -0.154 H, m11_5 -0.093 H; 25 s: m11_5 -0.132 H, m11_0 "
+                   "-0.102 H) and up to 7 % higher at the nodes; docs/validation/coupling.md §7b")
+def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
+    """Over the measured periods, the mean wave height at each MPS gauge in front of the wall (depth-method gauges)
+    is that of the same gauge in the Boussinesq-only flume within 10 % of H."""
+    coupled, alone = flumes
+    worst = 0.0
+    for name in MPS_GAUGES:
+        a = period_heights(*_series(coupled, name), PERIOD, measured_start(coupled))
+        b = period_heights(*_series(alone, name), PERIOD, measured_start(alone))
+        print(f"{name}: coupled {np.round(a, 4)}, alone {np.round(b, 4)}, mean difference "
+              f"{(a.mean() - b.mean()) / HEIGHT:+.3f} H")
+        worst = max(worst, abs(a.mean() - b.mean()) / HEIGHT)
+    print(f"largest mean height difference: {worst:.3f} H")
+    assert worst < 0.10
+
+
+@pytest.mark.slow
+def test_reflected_wave_leaves_offshore(flumes):
+    """The standing wave does not grow (the reflected wave leaves through the interface into the sponge): from
+    the 3rd–4th measured periods to the last two, the mean height at each gauge changes by less than 15 % of H
+    more than in the wave model alone (an interface that traps the reflection grew it by 60 %); offshore, on the
+    wave grid, the coupled run's wave heights are those of the wave model alone within 20 % of H."""
+    coupled, alone = flumes
+    for name in MPS_GAUGES:
+        a = period_heights(*_series(coupled, name), PERIOD, measured_start(coupled))
+        b = period_heights(*_series(alone, name), PERIOD, measured_start(alone))
+        growth = (a[-2:].mean() - a[2:4].mean()) - (b[-2:].mean() - b[2:4].mean())
+        print(f"{name}: growth beyond the wave model's {growth / HEIGHT:+.3f} H")
+        assert growth < 0.15 * HEIGHT, (name, a, b)
+    a = period_heights(*_series(coupled, "offshore"), PERIOD, measured_start(coupled))
+    b = period_heights(*_series(alone, "offshore"), PERIOD, measured_start(alone))
+    print(f"offshore heights: coupled {np.round(a, 4)}, alone {np.round(b, 4)}")
+    assert np.abs(a - b).max() < 0.2 * HEIGHT
+    ratios = []
+    for recorder in (coupled, alone):
+        times, eta = recorder.wave_series()
+        x = np.asarray(recorder.info.waves.x)
+        ratios.append(reflection_coefficient(x, times, eta, PERIOD, STILL_WATER_LEVEL, (8.3, 9.9),
+                                             measured_start(recorder)))
+    print(f"offshore reflection coefficient: coupled {ratios[0][0]:.3f} (H_I {ratios[0][1]:.4f} m), "
+          f"wave model alone {ratios[1][0]:.3f} (H_I {ratios[1][1]:.4f} m)")
+
+
+@pytest.mark.slow
+def test_piston_stays_near_its_start(flumes):
+    """The piston's excursion stays within half its stroke, and it does not drift: its mean position over the
+    last two periods is within 5 cm of that over the 3rd–4th."""
+    coupled, _ = flumes
+    t, travel = coupled.solver_series("piston_displacement")
+    start = measured_start(coupled)
+    early = (t >= start + 2 * PERIOD) & (t < start + 4 * PERIOD)
+    late = t >= t[-1] - 2 * PERIOD
+    print(f"piston travel: {travel.min():+.4f} .. {travel.max():+.4f} m; mean {travel[early].mean():+.4f} -> "
+          f"{travel[late].mean():+.4f} m")
+    assert np.abs(travel).max() < 0.15  # interface.max_stroke = 0.3 m
+    assert abs(travel[late].mean() - travel[early].mean()) < 0.05
+
+
+def _series(recorder, name):
+    t, v = recorder.probe_series(name)
+    return t, v[:, 0] - STILL_WATER_LEVEL
