@@ -56,18 +56,18 @@ def test_removed_particles_leave_no_hole_in_the_arrays(drained):
 
 
 def test_water_out_of_an_open_side_is_lost_up_to_the_bound():
-    """The tank without its right wall: the water that runs out is removed and counted as lost; past
-    domain.max_lost_fraction the run stops with the lost volume in the message."""
+    """The tank without its right wall: the water that runs out is removed and counted as lost (also in the step
+    statistics); past domain.max_lost_fraction the run stops with the lost volume in the message."""
+    from tidemmps.scene.build import build_simulation
+
     open_end = ["wall[0].points=[[0.0, 0.73], [0.0, 0.0], [0.584, 0.0]]"]
     scene = load_named_scene("dam_break", COARSE + open_end + ["time.stop=0.6", "domain.max_lost_fraction=0.05"])
+    simulation = build_simulation(scene)
     with pytest.raises(SimulationError, match=r"left the domain .*domain\.max_lost_fraction"):
-        run_in_memory(scene)
-    simulation, recorder = run_in_memory(load_named_scene(
-        "dam_break", COARSE + open_end + ["time.stop=0.6", "domain.max_lost_fraction=1"]))
+        simulation.run()
     sinks = simulation.stage("fluid").sinks
-    _, lost = recorder.solver_series("lost_volume")
-    assert sinks.lost > 0 and lost[-1] == pytest.approx(sinks.lost_volume)
-    assert sinks.drained == 0
+    assert sinks.lost_volume > 0.05 * 800 * 0.0073**2 and sinks.drained == 0
+    assert simulation.last_step["lost_volume"] == pytest.approx(sinks.lost_volume)
 
 
 def test_reinjection_puts_drained_water_back_beside_the_piston():

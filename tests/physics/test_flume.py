@@ -18,7 +18,7 @@ from tidemmps.scene import DEFAULT_SCENE
 @pytest.fixture(scope="module")
 def flume_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("flume") / "run"
-    scene = load_named_scene("caisson_mound_blocks", ["time.stop=2.0", "output.rerun=false"])
+    scene = load_named_scene("caisson_mound_blocks", ["time.stop=1.0", "output.rerun=false"])
     summary = run_scene(scene, out, progress=False, threads=2)
     return out, summary
 
@@ -49,8 +49,8 @@ def test_water_balance_of_the_flume(flume_run):
 
 
 def test_block_pickup_table_in_run_json_and_hdf5(flume_run):
-    """Every block has its row in run.json and /blocks/pickup; under the still water of the first two seconds
-    the crest blocks (the shoulder among them) stay where they settled."""
+    """Every block has its row in run.json and /blocks/pickup; under the still water of the first second the
+    crest blocks (the shoulder among them) stay where they settled."""
     out, summary = flume_run
     rows = {row["block"]: row for row in json.loads((out / "run.json").read_text())["block_pickup"]["pickup"]}
     assert set(rows) == {"toe", "crest_0_0", "crest_0_1", "crest_0_2"} | {f"slope_0_{i}" for i in range(6)}

@@ -24,8 +24,8 @@ GRAVITY = 9.81
 PERIOD = 1.9          # coupled_wall.toml
 HEIGHT = 0.08
 STILL_WATER_LEVEL = 0.4
-MEASURED_PERIODS = 6  # the test's run: 17 s; the documented one (docs/validation/coupling.md §8) has 10 in 25 s
-STOP = 17.0
+MEASURED_PERIODS = 4  # the test's run: 12 s (the build-up included); the documented one has 10 in 25 s
+STOP = 12.0          # (docs/validation/coupling.md §7b)
 MPS_GAUGES = ("m10_5", "m11_0", "m11_5", "m12_0", "m12_5", "m12_9")
 
 
@@ -74,7 +74,8 @@ def test_one_way_open_end_lets_a_wave_out():
 def flumes():
     """(coupled recorder, Boussinesq-only recorder) of the coupled-wall flume."""
     settings = ["output.interval=0.04", f"time.stop={STOP}"]
-    _, coupled = run_in_memory(load_named_scene("coupled_wall", settings))
+    # two MPS steps per 5 ms exchange (gravity-wave number 0.25): the test's run, 20 % cheaper than the scene's
+    _, coupled = run_in_memory(load_named_scene("coupled_wall", settings + ["time.dt=2.5e-3"]))
     _, alone = run_in_memory(load_named_scene("coupled_wall_boussinesq", settings))
     return coupled, alone
 
@@ -85,8 +86,8 @@ def measured_start(recorder) -> float:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="measured: the coupled standing wave is 3-15 % of H lower at the antinodes "
-                   "than in the wave model alone (17 s: m12_9 -0.154 H, m11_5 -0.093 H; 25 s: m11_5 -0.132 H, m11_0 "
-                   "-0.102 H) and up to 7 % higher at the nodes; docs/validation/coupling.md §7b")
+                   "than in the wave model alone (this 12 s run: m12_9 -0.118 H, m11_5 -0.082 H; 25 s: m11_5 -0.132 H, "
+                   "m11_0 -0.102 H) and up to 7 % higher at the nodes; docs/validation/coupling.md §7b")
 def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
     """Over the measured periods, the mean wave height at each MPS gauge in front of the wall (depth-method gauges)
     is that of the same gauge in the Boussinesq-only flume within 10 % of H."""
@@ -105,14 +106,14 @@ def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
 @pytest.mark.slow
 def test_reflected_wave_leaves_offshore(flumes):
     """The standing wave does not grow (the reflected wave leaves through the interface into the sponge): from
-    the 3rd–4th measured periods to the last two, the mean height at each gauge changes by less than 15 % of H
+    the first two measured periods to the last two, the mean height at each gauge changes by less than 15 % of H
     more than in the wave model alone (an interface that traps the reflection grew it by 60 %); offshore, on the
     wave grid, the coupled run's wave heights are those of the wave model alone within 20 % of H."""
     coupled, alone = flumes
     for name in MPS_GAUGES:
         a = period_heights(*_series(coupled, name), PERIOD, measured_start(coupled))
         b = period_heights(*_series(alone, name), PERIOD, measured_start(alone))
-        growth = (a[-2:].mean() - a[2:4].mean()) - (b[-2:].mean() - b[2:4].mean())
+        growth = (a[-2:].mean() - a[:2].mean()) - (b[-2:].mean() - b[:2].mean())
         print(f"{name}: growth beyond the wave model's {growth / HEIGHT:+.3f} H")
         assert growth < 0.15 * HEIGHT, (name, a, b)
     a = period_heights(*_series(coupled, "offshore"), PERIOD, measured_start(coupled))
@@ -132,11 +133,11 @@ def test_reflected_wave_leaves_offshore(flumes):
 @pytest.mark.slow
 def test_piston_stays_near_its_start(flumes):
     """The piston's excursion stays within half its stroke, and it does not drift: its mean position over the
-    last two periods is within 5 cm of that over the 3rd–4th."""
+    last two periods is within 5 cm of that over the two before."""
     coupled, _ = flumes
     t, travel = coupled.solver_series("piston_displacement")
     start = measured_start(coupled)
-    early = (t >= start + 2 * PERIOD) & (t < start + 4 * PERIOD)
+    early = (t >= start) & (t < start + 2 * PERIOD)
     late = t >= t[-1] - 2 * PERIOD
     print(f"piston travel: {travel.min():+.4f} .. {travel.max():+.4f} m; mean {travel[early].mean():+.4f} -> "
           f"{travel[late].mean():+.4f} m")

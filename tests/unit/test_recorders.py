@@ -140,7 +140,7 @@ def test_hdf5_layout_round_trip(tmp_path):
         np.testing.assert_array_equal(f["particles/position"][-1], last.particles.position)
         np.testing.assert_array_equal(f["particles/pressure"][-1], last.particles.pressure)
         np.testing.assert_array_equal(f["particles/kind"][:], info.particle_kind)
-        assert f["particles/kind"].attrs["legend"] == "0=fluid,1=wall,2=dummy"
+        assert f["particles/kind"].attrs["legend"] == "0=fluid,1=wall,2=dummy,3=removed"
         np.testing.assert_array_equal(f["particles/initial_position"][:], info.initial_position)
 
         for spec in PROBES:

@@ -24,7 +24,8 @@ dispersive term (β + 1/3) h² ∂_t P_xx of the last face reflect a third of a 
 beyond the end continues η_xxx. Measured (tests/physics/test_wave_interface.py): the one-way end reflects 1.9 %
 of a wave at kh = 0.82.
 Such a solver steps *ahead* of the loop: the step from t to t + Δt is taken when the loop reaches t, so that the
-piston can take, over the same interval, the P_I that the grid's continuity takes (``end_discharge``).
+piston, driven over that interval from what arrives at the end (``arriving_discharge`` = P_e + c η_e at the start
+of the step), and the grid's end carry the same interval.
 The matrix of step 2 depends only on h, Δx, Δt and ε, so it is factored once.
 """
 
@@ -72,7 +73,6 @@ class BoussinesqSolver(Stage):
         self.celerity = interface.celerity if interface is not None else 0.0
         # P_e + c η_e [m²/s] at the start of the last step: what an open end would carry against still water
         self.arriving_discharge = 0.0
-        self.end_discharge = 0.0  # P_I [m²/s] over the last step, at an open right end
         self._end_elevation = 0.0  # η_M of a two-way end, measured at the start of the step [m]
         g = settings.gravity
         self.dt = stable_time_step(grid, settings.courant, settings.dt_max, g)
@@ -151,13 +151,11 @@ class BoussinesqSolver(Stage):
         self.time = t + dt
 
     def _read_open_end(self) -> None:
-        """At the start of a step: what arrives from the grid, η_M from the interface (two-way), the P_I this step
-        takes."""
+        """At the start of a step: what arrives from the grid and, two-way, η_M from the interface."""
         p, eta = self.discharge, self.eta
         self.arriving_discharge = float(p[-2] + self.celerity * (1.5 * eta[-1] - 0.5 * eta[-2]))
         if self.interface.two_way:
             self._end_elevation = float(self.interface.elevation())
-        self.end_discharge = float(self.discharge[-1])
 
     def _end_relation(self, eta: np.ndarray) -> float:
         """The known part of P_I, with η^{n+1} extrapolated to the end face, η_e = (3η_N − η_{N−1})/2:
@@ -168,8 +166,8 @@ class BoussinesqSolver(Stage):
     @staticmethod
     def _end_ghost(eta: np.ndarray) -> float:
         """η beyond the open end, extrapolated so that η_xxx at the last face is that of the face before (a ghost
-        from the end elevation, 2η_I − η_N, errs by ~k²Δx² η, which η_xxx divides by Δx³: measured, the end then
-        reflected 29 % of a wave at kh = 0.82)."""
+        from the end elevation, 2η_I − η_N, errs by ~k²Δx² η, which η_xxx divides by Δx³: measured, with the first-order
+        P_I of that stage, the end reflected 18 % of a wave at kh = 0.82, with this ghost 10 %)."""
         return float(4.0 * eta[-1] - 6.0 * eta[-2] + 4.0 * eta[-3] - eta[-4])
 
     def _continuity(self, eta: np.ndarray, discharge: np.ndarray, t_half: float) -> np.ndarray:

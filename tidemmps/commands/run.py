@@ -23,6 +23,7 @@ from tidemmps.scene.build import build_simulation
 from tidemmps.scene.geometry import particle_set
 from tidemmps.scene.run_info import run_info
 from tidemmps.scene.settings import run_settings
+from tidemmps.scene.waves import maker_period
 from tidemmps.simulation import IterationInterval, ProgressReport, add_output
 from tidemmps.version import __version__
 
@@ -146,8 +147,7 @@ def water_balance(simulation, scene) -> dict:
         interface = simulation.stage("waves_fluid")
         out["reinjected_m2"] = interface.reinjection.volume if interface.reinjection is not None else 0.0
         out["piston_excursion_m"] = [interface.min_displacement, interface.max_displacement]
-    periods = [getattr(m, "period", None) or getattr(m, "peak_period", None) for m in scene.wave_maker]
-    periods = [p for p in periods if p]
+    periods = [p for p in (maker_period(m) for m in scene.wave_maker) if p]
     if scene.drain and periods and simulation.time > 0:
         period = max(periods)
         count = int(simulation.time // period)

@@ -91,7 +91,7 @@ def interface_celerity(scene) -> float:
     ``interface.absorption_period`` (0: the longest wave-maker period), or √(g h_I) without a period."""
     from tidemmps.boussinesq import dispersion
     from tidemmps.scene.geometry import interface_depth
-    from tidemmps.scene.wave_model import maker_period
+    from tidemmps.scene.waves import maker_period
 
     g, depth = scene.physics.gravity, interface_depth(scene)
     periods = [p for p in (maker_period(m) for m in scene.wave_maker) if p]

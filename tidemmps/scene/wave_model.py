@@ -23,6 +23,7 @@ from tidemmps.boussinesq.makers import (
 from tidemmps.boussinesq.solver import BoussinesqSolver, stable_time_step
 from tidemmps.errors import SceneError
 from tidemmps.scene.settings import wave_settings
+from tidemmps.scene.waves import maker_period
 
 SOLITARY_SOURCE_WIDTH_DEPTHS = 0.3  # the default width of a solitary source, in depths at the source
 
@@ -30,10 +31,6 @@ SOLITARY_SOURCE_WIDTH_DEPTHS = 0.3  # the default width of a solitary source, in
 def wave_grid(scene) -> WaveGrid:
     b = scene.boussinesq
     return grid_from_profile(b.x_min, b.x_max, b.cell_size, np.asarray(b.profile(), float))
-
-
-def maker_period(maker) -> float | None:
-    return getattr(maker, "period", None) or getattr(maker, "peak_period", None)
 
 
 def sponge_omega(scene, grid: WaveGrid) -> float:

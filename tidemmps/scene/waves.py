@@ -131,6 +131,11 @@ class SolitaryWaveMaker(_WaveMaker):
 WaveMaker = Annotated[Union[RegularWaveMaker, IrregularWaveMaker, SolitaryWaveMaker], Field(discriminator="kind")]
 
 
+def maker_period(maker) -> float | None:
+    """The period of a regular wave maker, the peak period of an irregular one, ``None`` for a solitary wave [s]."""
+    return getattr(maker, "period", None) or getattr(maker, "peak_period", None)
+
+
 class InterfaceConfig(SceneModel):
     """``[interface]``: the two-way piston interface between the wave model's right end (x_I = boussinesq.x_max)
     and the MPS domain (docs/physics.md §9): the Boussinesq discharge there moves a piston of wall particles, the
