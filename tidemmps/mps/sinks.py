@@ -26,7 +26,6 @@ class ParticleSinks:
             self.boxes.from_numpy(np.asarray(drains, dtype=np.float64).reshape(-1, 4))
         self.lo, self.hi = ti.Vector(list(lo)), ti.Vector(list(hi))
         self.particle_volume, self.max_lost = particle_volume, max_lost
-        self.counts = ti.field(ti.i32, 2)  # removed this pass: (drained, lost)
         self.drained = 0  # particles, since the start
         self.lost = 0
         self.first_lost_at = None  # (x, z) [m] of the first particle lost, for the message
@@ -44,9 +43,8 @@ class ParticleSinks:
 
     def apply(self, state, time: float) -> int:
         """Mark the water particles in a drain or outside the domain REMOVED (at ``time`` [s]); the number marked."""
-        self.counts.fill(0)
-        _mark(state, self.boxes, self.drain_count, self.lo, self.hi, self.counts)
-        drained, lost = (int(c) for c in self.counts.to_numpy())
+        counts = _mark(state, self.boxes, self.drain_count, self.lo, self.hi)  # one launch, its result the counts
+        drained, lost = int(counts[0]), int(counts[1])
         if lost and self.first_lost_at is None:
             self.first_lost_at = _first_outside(state, self.lo, self.hi)
         self.drained += drained
@@ -62,19 +60,23 @@ class ParticleSinks:
 
 @ti.kernel
 def _mark(state: ti.template(), boxes: ti.template(), drain_count: ti.i32, lo: ti.types.vector(2, float),
-          hi: ti.types.vector(2, float), counts: ti.template()):
+          hi: ti.types.vector(2, float)) -> ti.types.vector(2, ti.i32):
+    """Mark the water in a drain or outside [lo, hi] REMOVED; (drained, lost) this pass."""
+    drained = 0
+    lost = 0
     for i in range(state.active[None]):
         if state.kind[i] == FLUID:
             x = state.x[i]
             if x[0] < lo[0] or x[0] > hi[0] or x[1] < lo[1] or x[1] > hi[1]:
                 state.kind[i] = REMOVED
-                ti.atomic_add(counts[1], 1)
+                lost += 1
             else:
                 for d in range(drain_count):
                     b = boxes[d]
                     if state.kind[i] == FLUID and b[0] <= x[0] <= b[1] and b[2] <= x[1] <= b[3]:
                         state.kind[i] = REMOVED
-                        ti.atomic_add(counts[0], 1)
+                        drained += 1
+    return ti.Vector([drained, lost])
 
 
 def _first_outside(state, lo, hi):
