@@ -55,6 +55,12 @@ def test_removed_particles_leave_no_hole_in_the_arrays(drained):
     assert n == state.count - simulation.stage("fluid").sinks.drained
 
 
+def scene_water(scene) -> int:
+    from tidemmps.scene.geometry import particle_set
+
+    return particle_set(scene).count_of(FLUID)
+
+
 def test_water_out_of_an_open_side_is_lost_up_to_the_bound():
     """The tank without its right wall: the water that runs out is removed and counted as lost (also in the step
     statistics); past domain.max_lost_fraction the run stops with the lost volume in the message."""
@@ -66,7 +72,8 @@ def test_water_out_of_an_open_side_is_lost_up_to_the_bound():
     with pytest.raises(SimulationError, match=r"left the domain .*domain\.max_lost_fraction"):
         simulation.run()
     sinks = simulation.stage("fluid").sinks
-    assert sinks.lost_volume > 0.05 * 800 * 0.0073**2 and sinks.drained == 0
+    start = scene_water(scene)
+    assert sinks.lost_volume > 0.05 * start * 0.0073**2 and sinks.drained == 0
     assert simulation.last_step["lost_volume"] == pytest.approx(sinks.lost_volume)
 
 

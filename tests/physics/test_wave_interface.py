@@ -85,9 +85,10 @@ def measured_start(recorder) -> float:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured: the coupled standing wave is 3-15 % of H lower at the antinodes "
-                   "than in the wave model alone (this 12 s run: m12_9 -0.118 H, m11_5 -0.082 H; 25 s: m11_5 -0.132 H, "
-                   "m11_0 -0.102 H) and up to 7 % higher at the nodes; docs/validation/coupling.md §7b")
+@pytest.mark.xfail(strict=True, reason="measured: this 12 s run at two MPS steps per exchange misses at the node "
+                   "m10_5 (+0.154 H; the others -0.081 ... +0.022 H); the documented 25 s runs: the coupled standing "
+                   "wave 5-13 % of H lower at the antinodes (m11_5 -0.132 H, m11_0 -0.102 H) and up to 7 % higher at "
+                   "the nodes; docs/validation/coupling.md §7b")
 def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
     """Over the measured periods, the mean wave height at each MPS gauge in front of the wall (depth-method gauges)
     is that of the same gauge in the Boussinesq-only flume within 10 % of H."""

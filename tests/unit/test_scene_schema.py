@@ -229,11 +229,22 @@ def test_bad_interface_names_key(override, key, fragment):
 
 
 def test_mps_water_with_waves_needs_an_interface():
+    """The coupled wall without its [interface]: refused on the wave model, and an interface without a wave model
+    on the interface."""
+    import tomllib
+
     path = REPOSITORY / "scenes" / "coupled_wall.toml"
-    text = path.read_text(encoding="utf-8")
-    assert "[interface]" in text
-    scene = load_scene(path)
-    assert scene.interface is not None and scene.interface.mode == "two_way"
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    assert load_scene(path).interface.mode == "two_way"
+    without = {key: value for key, value in data.items() if key != "interface"}
+    with pytest.raises(SceneError) as caught:
+        scene_from_dict(without)
+    assert caught.value.key == "boussinesq" and "needs an [interface]" in caught.value.message
+    alone = {key: value for key, value in data.items() if key not in ("boussinesq", "wave_maker")}
+    alone["probe"] = [p for p in data["probe"] if p["name"] != "offshore"]
+    with pytest.raises(SceneError) as caught:
+        scene_from_dict(alone)
+    assert caught.value.key == "interface" and "needs a [boussinesq]" in caught.value.message
 
 
 @pytest.mark.parametrize(

@@ -112,18 +112,15 @@ class BoussinesqSolver(Stage):
         s, h = self.settings, self._h_faces
         sponge = np.zeros_like(h) if s.sponge is None else np.asarray(s.sponge, dtype=np.float64)[1:-1]
         diagonal = self._diagonal + self.dt * sponge
-        lower = self._lower[1:].copy()
-        if self.interface is not None:  # P_I = a P_{N−2} + b P_{N−1} + known: its terms move into the last row
-            a, b = self._end_gain()
-            lower[-1] += self._upper[-1] * a
-            diagonal[-1] += self._upper[-1] * b
-        return lower, diagonal, self._upper[:-1]
+        if self.interface is not None:  # P_I = gain P_{N−1} + known: its P term moves into the last row
+            diagonal[-1] += self._upper[-1] * self._end_gain()
+        return self._lower[1:], diagonal, self._upper[:-1]
 
-    def _end_gain(self) -> tuple[float, float]:
-        """(∂P_I/∂P_{N−2}, ∂P_I/∂P_{N−1}) of the open end's relation: P_e = P_{N−1} in two-way mode (the linear
-        extrapolation 2P_{N−1} − P_{N−2} is unstable: measured, a grid at rest beside a still partner blew up within
-        200 steps); none in one-way mode (P_I = c η_e)."""
-        return (0.0, 1.0) if self.interface.two_way else (0.0, 0.0)
+    def _end_gain(self) -> float:
+        """∂P_I/∂P_{N−1} of the open end's relation: 1 in two-way mode (P_e = P_{N−1}; the linear extrapolation
+        2P_{N−1} − P_{N−2} is unstable: measured, a grid at rest beside a still partner blew up within 200 steps),
+        0 in one-way mode (P_I = c η_e)."""
+        return 1.0 if self.interface.two_way else 0.0
 
     # --- the algorithm ---------------------------------------------------------------------------------------
     def advance(self, dt: float, time: float) -> None:
@@ -194,8 +191,7 @@ class BoussinesqSolver(Stage):
         for _ in range(1 + self.settings.corrector_iterations):
             p_new[1:-1] = self._solver.solve(fixed + dt * self._nonlinear_forcing(p_mid, eta))
             if self.interface is not None:
-                a, b = self._end_gain()
-                p_new[-1] = a * p_new[-3] + b * p_new[-2] + known
+                p_new[-1] = self._end_gain() * p_new[-2] + known
             p_mid = 0.5 * (p_half + p_new)
         return p_new
 

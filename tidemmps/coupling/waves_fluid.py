@@ -50,7 +50,6 @@ class SurfaceBesidePiston:
 
     def __init__(self, fluid, piston, settings: InterfaceSettings):
         self.fluid, self.piston, self.settings = fluid, piston, settings
-        self.depth = ti.field(float, ())
         self.two_way = settings.mode == "two_way"
         self.celerity = settings.celerity  # c of the wave model's open end [m/s]
         self.start_depth = None  # D at the start [m]
@@ -61,8 +60,7 @@ class SurfaceBesidePiston:
         l0 = s.fluid_spacing
         half = 0.5 * s.level_width * l0
         centre = s.x + float(self.piston.displacement[0]) + s.level_offset * l0 + half
-        _column_depth(self.fluid.state, self.depth, centre, half, l0 * l0)
-        depth = float(self.depth[None])
+        depth = float(_column_depth(self.fluid.state, centre, half, l0 * l0))
         if self.start_depth is None:
             self.start_depth = depth
         self.last = depth - self.start_depth
@@ -70,14 +68,16 @@ class SurfaceBesidePiston:
 
 
 @ti.kernel
-def _column_depth(state: ti.template(), depth: ti.template(), centre: float, half: float, area: float):
-    depth[None] = 0.0
+def _column_depth(state: ti.template(), centre: float, half: float, area: float) -> float:
+    """D = Σ_fluid area W(x − centre), W the hat of half-width ``half`` and unit integral [m]."""
+    depth = 0.0
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.active[None]):
         if state.kind[i] == FLUID:
             r = ti.abs(state.x[i][0] - centre) / half
             if r < 1.0:
-                depth[None] += area * (1.0 - r) / half
+                depth += area * (1.0 - r) / half
+    return depth
 
 
 @ti.data_oriented

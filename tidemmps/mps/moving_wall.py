@@ -28,29 +28,23 @@ class MovingWall:
 
     def move(self, state, dt: float) -> None:
         """r += Δt U, u = U for the wall's particles."""
-        _move(state, self.member, float(self.velocity[0]), float(self.velocity[1]), dt)
-        self.displacement = self.displacement + dt * self.velocity
+        self._translate(state, dt * self.velocity)
 
     def shift(self, state, offset) -> None:
         """Move the wall by ``offset`` [m] at once (its velocity unchanged): to make room for re-injected water."""
-        offset = np.asarray(offset, dtype=np.float64)
-        _move(state, self.member, float(offset[0]), float(offset[1]), 1.0)
-        _set_velocity(state, self.member, float(self.velocity[0]), float(self.velocity[1]))
+        self._translate(state, np.asarray(offset, dtype=np.float64))
+
+    def _translate(self, state, offset: np.ndarray) -> None:
+        _translate(state, self.member, float(offset[0]), float(offset[1]), float(self.velocity[0]),
+                   float(self.velocity[1]))
         self.displacement = self.displacement + offset
 
 
 @ti.kernel
-def _move(state: ti.template(), member: ti.template(), u: float, w: float, dt: float):
+def _translate(state: ti.template(), member: ti.template(), dx: float, dz: float, u: float, w: float):
+    """r += (dx, dz), u = (u, w) for the members."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.active[None]):
         if member[state.pid[i]]:
-            velocity = ti.Vector([u, w])
-            state.v[i] = velocity
-            state.x[i] += dt * velocity
-
-
-@ti.kernel
-def _set_velocity(state: ti.template(), member: ti.template(), u: float, w: float):
-    for i in range(state.active[None]):
-        if member[state.pid[i]]:
             state.v[i] = ti.Vector([u, w])
+            state.x[i] += ti.Vector([dx, dz])

@@ -49,13 +49,15 @@ class MPSSolver(Stage):
     ``body_forces``: objects with ``apply(state, neighbors, dt)``, applied in order right after the predictor
     (mound drag, the drag of blocks on overlapping water); each changes u* and moves r* with it.
     ``moving_walls``: ``mps.moving_wall.MovingWall`` groups of wall particles, moved at the start of each step.
-    ``sinks``: a ``mps.sinks.ParticleSinks`` (drains, the domain's open sides, the bound on the lost volume); by
-    default none but the domain's sides, and the first particle past them stops the run.
+    ``drains``: (x_min, x_max, z_min, z_max) boxes [m] that remove the water entering them; the water past the
+    domain's sides is removed too, and more than ``max_lost_volume`` [m² per metre] of it stops the run (0: the
+    first particle). Both are the solver's ``sinks`` (``mps.sinks.ParticleSinks``).
     """
 
     name = "fluid"
 
-    def __init__(self, particles: ParticleSet, settings: MPSSettings, body_forces=(), moving_walls=(), sinks=None):
+    def __init__(self, particles: ParticleSet, settings: MPSSettings, body_forces=(), moving_walls=(), drains=(),
+                 max_lost_volume: float = 0.0):
         s = settings
         self.settings = s
         self.body_forces = list(body_forces)
@@ -77,9 +79,8 @@ class MPSSolver(Stage):
         self._write_constants()
         # A particle has left the domain when its centre passes the centre line of the first wall layer, half a
         # spacing beyond the domain edge: closer than that it is only pressed against the wall and pushed back.
-        self._lo = (x0 - ESCAPE_MARGIN * l0, z0 - ESCAPE_MARGIN * l0)
-        self._hi = (x1 + ESCAPE_MARGIN * l0, z1 + ESCAPE_MARGIN * l0)
-        self.sinks = sinks if sinks is not None else ParticleSinks([], self._lo, self._hi, l0 * l0, 0.0)
+        self.sinks = ParticleSinks(list(drains), (x0 - ESCAPE_MARGIN * l0, z0 - ESCAPE_MARGIN * l0),
+                                   (x1 + ESCAPE_MARGIN * l0, z1 + ESCAPE_MARGIN * l0), l0 * l0, max_lost_volume)
         self.steps = 0
         self.neighbor_builds = 0
         self.last_solve = SolveResult(0, 0.0)

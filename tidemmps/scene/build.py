@@ -96,8 +96,10 @@ def build_stages(scene, particles: ParticleSet | None = None) -> list:
 
             check_interface_water(scene, particles)
             piston = MovingWall(piston_particles(scene, particles), particles.count)
+        l0 = scene.mps.particle_spacing
         fluid = MPSSolver(particles, mps_settings(scene), body_forces, [piston] if piston is not None else [],
-                          fluid_sinks(scene, particles))
+                          [drain.box() for drain in scene.drain],
+                          scene.domain.max_lost_fraction * particles.count_of(FLUID) * l0 * l0)
         if piston is not None:
             from tidemmps.coupling.waves_fluid import interface_stages
             from tidemmps.scene.wave_model import wave_model
@@ -123,19 +125,6 @@ def build_stages(scene, particles: ParticleSet | None = None) -> list:
 
         stages.append(wave_model(scene))
     return stages
-
-
-def fluid_sinks(scene, particles: ParticleSet):
-    """The scene's drains and open domain sides, the lost volume bounded by ``domain.max_lost_fraction`` of the
-    water at the start."""
-    from tidemmps.mps.sinks import ParticleSinks
-    from tidemmps.mps.solver import ESCAPE_MARGIN
-
-    d, l0 = scene.domain, scene.mps.particle_spacing
-    margin = ESCAPE_MARGIN * l0
-    water = particles.count_of(FLUID) * l0 * l0
-    return ParticleSinks([drain.box() for drain in scene.drain], (d.x_min - margin, d.z_min - margin),
-                         (d.x_max + margin, d.z_max + margin), l0 * l0, d.max_lost_fraction * water)
 
 
 def check_interface_water(scene, particles: ParticleSet) -> None:
@@ -170,7 +159,8 @@ def probe_context(scene, stages) -> ProbeContext:
         block_density=np.array([s.density for s in shapes]),
         wave_x=waves.grid.x if waves is not None else None,
         still_water_level=waves.settings.still_water_level if waves is not None else 0.0,
-        interface_x=scene.boussinesq.x_max if has_interface(scene) else None)
+        interface_x=scene.boussinesq.x_max if has_interface(scene) else None,
+        gravity=scene.physics.gravity, water_density=scene.physics.density)
 
 
 def build_simulation(scene, particles: ParticleSet | None = None) -> Simulation:

@@ -21,6 +21,7 @@ def describe(scene) -> dict:
     and the wave model, each ``None`` when absent."""
     shapes = geometry.block_shapes(scene)
     check_physics(scene, shapes)
+    waves = describe_waves(scene)
     particles = geometry.particle_set(scene)
     m, l0 = scene.mps, scene.mps.particle_spacing
     cn, cl = lattice_constants(m.radius_density, l0), lattice_constants(m.radius_laplacian, l0)
@@ -43,8 +44,8 @@ def describe(scene) -> dict:
         "pressure_solver": m.pressure_solver, "solver_tolerance": m.solver_tolerance,
         "preconditioner": m.preconditioner, "source": m.source,
         "gradient": m.gradient, "gradient_correction": m.gradient_correction,
-        "fluid": geometry.has_fluid(scene), "blocks": describe_blocks(scene, shapes), "waves": describe_waves(scene),
-        "coupling": describe_coupling(scene, shapes), "interface": describe_interface(scene),
+        "fluid": geometry.has_fluid(scene), "blocks": describe_blocks(scene, shapes), "waves": waves,
+        "coupling": describe_coupling(scene, shapes), "interface": describe_interface(scene, waves),
         "mounds": [{"name": mound.name, "porosity": mound.porosity,
                     "drag_constant_per_m": mound_drag_coefficient(mound.drag_coefficient, mound.porosity, l0)}
                    for mound in scene.mound],
@@ -60,13 +61,13 @@ def describe_coupling(scene, shapes) -> dict | None:
             "drag_reaction": c.drag_reaction}
 
 
-def describe_interface(scene) -> dict | None:
-    """Where the wave model meets the MPS water, how often they exchange and how far the piston may travel;
-    ``None`` without an ``[interface]``."""
+def describe_interface(scene, waves: dict | None) -> dict | None:
+    """Where the wave model meets the MPS water, how often they exchange (the wave step of ``waves``, the
+    description of the wave model) and how far the piston may travel; ``None`` without an ``[interface]``."""
     if not geometry.has_interface(scene):
         return None
     i, box = scene.interface, geometry.piston_box(scene)
-    wave_dt = describe_wave_model(scene)["dt_s"]
+    wave_dt = waves["dt_s"]
     return {"mode": i.mode, "x_m": box.x_max, "depth_m": scene.boussinesq.still_water_level - box.z_min,
             "exchange_interval_s": wave_dt, "mps_steps_per_exchange": math.ceil(wave_dt / scene.time.dt - 1e-9),
             "piston_thickness_m": box.x_max - box.x_min, "stroke_m": i.max_stroke,

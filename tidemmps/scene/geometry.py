@@ -10,6 +10,7 @@ import numpy as np
 
 from tidemmps.contract.kinds import FLUID
 from tidemmps.contract.particles import ParticleSet
+from tidemmps.diagnostics.probes.water_level import reads_wave_grid
 from tidemmps.geometry.blocks import (
     BlockShape,
     polygon_shape,
@@ -58,10 +59,9 @@ def has_interface(scene) -> bool:
 
 
 def is_wave_gauge(scene, probe) -> bool:
-    """A ``water_level`` probe that reads the wave grid: in a wave scene, seaward of any interface."""
-    if probe.kind != "water_level" or not has_waves(scene):
-        return False
-    return not has_interface(scene) or probe.x <= scene.boussinesq.x_max
+    """A ``water_level`` probe that reads the wave grid (``water_level.reads_wave_grid``, the probe's own rule)."""
+    interface_x = scene.boussinesq.x_max if has_interface(scene) else None
+    return probe.kind == "water_level" and reads_wave_grid(probe.x, has_waves(scene), interface_x)
 
 
 def piston_thickness(scene) -> float:

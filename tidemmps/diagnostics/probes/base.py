@@ -56,6 +56,8 @@ class ProbeContext:
     wave_x: np.ndarray | None = None
     still_water_level: float = 0.0
     interface_x: float | None = None
+    gravity: float = 9.81          # [m/s²], the scene's physics.gravity
+    water_density: float = 1000.0  # [kg/m³], the scene's physics.density
 
 
 class Probe:

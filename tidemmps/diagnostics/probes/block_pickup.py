@@ -28,9 +28,6 @@ from tidemmps.contract.frames import Event
 from tidemmps.contract.kinds import FLUID
 from tidemmps.diagnostics.probes.base import Probe, ProbeTable
 
-GRAVITY = 9.81
-WATER_DENSITY = 1000.0
-
 
 class BlockPickupTable(ProbeTable):
     """``[[probe]] kind = "block_pickup"``: per block, first motion, largest rotation and lift, final displacement,
@@ -55,13 +52,15 @@ class BlockPickupProbe(Probe):
 
     Table, kind, units, events = BlockPickupTable, "block_pickup", "1", True
 
-    def __init__(self, name, names, index, centers, angles, thickness, reach, density, spacing, t: BlockPickupTable):
+    def __init__(self, name, names, index, centers, angles, thickness, reach, density, spacing, water,
+                 t: BlockPickupTable):
         super().__init__(name)
         self.names, self.index = list(names), np.asarray(index, dtype=int)  # index: the blocks' places in the pose
         self.start, self.start_angle = np.asarray(centers, float), np.asarray(angles, float)
         self.thickness, self.reach, self.density = (np.asarray(a, float) for a in (thickness, reach, density))
         d0, l0 = spacing
         self.l0 = l0
+        self.gravity, self.water_density = water  # [m/s²], [kg/m³]
         self.motion_distance = t.motion_distance or 0.1 * d0
         self.motion_rotation = np.radians(t.motion_rotation_deg)
         self.leave_distance = t.leave_distance or 2.0 * d0
@@ -83,7 +82,8 @@ class BlockPickupProbe(Probe):
         pick = np.asarray(watched, dtype=int)
         return cls(t.name, [names[i] for i in watched], pick, context.block_centers[pick], context.block_angles[pick],
                    np.asarray(context.block_thickness)[pick], np.asarray(context.block_reach)[pick],
-                   np.asarray(context.block_density)[pick], (context.block_spacing, context.particle_spacing), t)
+                   np.asarray(context.block_density)[pick], (context.block_spacing, context.particle_spacing),
+                   (context.gravity, context.water_density), t)
 
     # --- per step: the pose --------------------------------------------------------------------------------
     def observe_step(self, time, view):
@@ -121,10 +121,13 @@ class BlockPickupProbe(Probe):
             if p.mound_mask is not None:
                 water &= ~np.asarray(p.mound_mask, dtype=bool)
             x, v = p.position[water], p.velocity[water]
-            for k in range(len(self.names)):
-                near = np.linalg.norm(x - self.position[k], axis=1) < self.reach[k] + 2.0 * self.l0
-                if near.any():
-                    self.speed[k] = max(self.speed[k], float(np.linalg.norm(v[near].mean(axis=0))))
+            if len(x):
+                from scipy.spatial import cKDTree  # here: every command imports the probes, few run them
+
+                tree = cKDTree(x)  # one tree a frame: the blocks' neighbourhoods cost O(B log N), not O(B N)
+                for k, near in enumerate(tree.query_ball_point(self.position, self.reach + 2.0 * self.l0)):
+                    if near:
+                        self.speed[k] = max(self.speed[k], float(np.linalg.norm(v[near].mean(axis=0))))
         return np.array([float(self.left.sum())])
 
     # --- the table --------------------------------------------------------------------------------------------
@@ -132,8 +135,8 @@ class BlockPickupProbe(Probe):
         """U_c [m/s] of the Isbash criterion for each block."""
         slope = np.abs(self.start_angle)
         factor = np.clip(np.cos(slope) - np.sin(slope), 0.0, None)
-        relative = self.density / WATER_DENSITY - 1.0
-        return self.y * np.sqrt(2.0 * GRAVITY * relative * self.thickness * factor)
+        relative = self.density / self.water_density - 1.0
+        return self.y * np.sqrt(2.0 * self.gravity * relative * self.thickness * factor)
 
     def results(self) -> list[dict]:
         """One row per block (SI; angles in degrees, counter-clockwise positive)."""

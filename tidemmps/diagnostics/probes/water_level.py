@@ -29,6 +29,12 @@ class WaterLevelTable(ProbeTable):
                                             "splash as water). The wave grid is read the same either way.")
 
 
+def reads_wave_grid(x: float, has_waves: bool, interface_x: float | None) -> bool:
+    """Whether a water-level gauge at ``x`` [m] reads the Boussinesq grid: in a scene with a wave model, seaward of
+    the interface x_I (when the model is joined to MPS water), or anywhere (when it runs alone)."""
+    return has_waves and (interface_x is None or x <= interface_x)
+
+
 class WaterLevelProbe(Probe):
     """Free-surface elevation z [m]: top of the highest fluid particle within ``width`` of x; NaN when dry."""
 
@@ -40,7 +46,7 @@ class WaterLevelProbe(Probe):
 
     @classmethod
     def from_table(cls, t, context):
-        if context.wave_x is not None and (context.interface_x is None or t.x <= context.interface_x):
+        if reads_wave_grid(t.x, context.wave_x is not None, context.interface_x):
             return WaveGaugeProbe(t.name, t.x, context.wave_x, context.still_water_level)
         l0 = context.particle_spacing
         if t.method == "depth":
