@@ -134,6 +134,18 @@ def test_missing_scene_file_and_bad_override(tmp_path):
     assert len(result.stderr.strip().splitlines()) == 1
 
 
+def test_a_scene_refused_while_building_writes_nothing(tmp_path):
+    """The MPS water beside the interface not at the wave model's level is found when the particles are built:
+    exit status 2, one line naming the key, and no output folder."""
+    out = tmp_path / "run"
+    result = tidemmps("run", REPO / "scenes" / "coupled_wall.toml", "--set", "boussinesq.still_water_level=0.45",
+                      "--out", out, "--quiet")
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "coupled_wall.toml: interface:" in lines[0], result.stderr
+    assert not out.exists()
+
+
 def test_unstable_run_stops_with_a_message_and_readable_files(tmp_path):
     out = tmp_path / "unstable"
     # the tank with its walls removed: the water falls out of the domain

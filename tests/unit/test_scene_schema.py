@@ -228,6 +228,19 @@ def test_bad_interface_names_key(override, key, fragment):
     assert_reported(scene_error(path, (override,)), path, key, fragment)
 
 
+@pytest.mark.parametrize(
+    ("override", "key", "fragment"),
+    [
+        ("block_row[1].end=[13.995,0.2]", "block_row[1]", "lies inside mound[0]"),  # the berm row sunk into it
+        ("block[0].center=[11.2,0.025]", "block[0]", "seaward of the piston's reach"),  # the toe stone offshore
+    ],
+)
+def test_blocks_off_the_mound_name_key(override, key, fragment):
+    """Blocks buried in the mound (the DEM does not see its stones) or where the piston travels, in the flume."""
+    path = REPOSITORY / "scenes" / "caisson_mound_blocks.toml"
+    assert_reported(scene_error(path, (override,)), path, key, fragment)
+
+
 def test_mps_water_with_waves_needs_an_interface():
     """The coupled wall without its [interface]: refused on the wave model, and an interface without a wave model
     on the interface."""

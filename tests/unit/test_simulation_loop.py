@@ -89,16 +89,16 @@ def test_steps_land_on_frame_times_and_on_the_stop_time():
     assert frames.times == pytest.approx([k * 1e-3 for k in range(11)], abs=1e-15)
     assert sim.time == pytest.approx(0.0105, abs=1e-15)
     steps = [dt for _, dt in stage.steps]
-    assert steps[:4] == pytest.approx([0.3e-3, 0.3e-3, 0.3e-3, 0.1e-3])  # the fourth lands on the frame
+    assert steps[:4] == pytest.approx([0.25e-3] * 4)  # four equal steps to the frame, none longer than 0.3 ms
     assert max(steps) <= 0.3e-3
 
 
-def test_a_step_that_would_leave_a_sliver_is_split_in_two():
+def test_the_time_to_a_target_is_cut_into_equal_steps():
     stage = Adaptive(0.3e-3)
     sim = Simulation([stage], Clock(stop=0.62e-3, dt_max=1.0))
     sim.run()
-    # after 0.3 ms a full step would stop 0.02 ms (7 % of a step) short of the stop: two steps of 0.16 ms instead
-    assert [dt for _, dt in stage.steps] == pytest.approx([0.3e-3, 0.16e-3, 0.16e-3])
+    # 0.62 ms at most 0.3 ms a step: three steps of 0.2067 ms, not 0.3 + 0.3 + 0.02 (the MPS source scales as 1/dt^2)
+    assert [dt for _, dt in stage.steps] == pytest.approx([0.62e-3 / 3] * 3)
 
 
 def test_a_step_that_reaches_a_frame_within_round_off_is_not_shortened():

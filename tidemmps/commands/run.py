@@ -65,14 +65,19 @@ def default_out_dir(scene_name: str) -> Path:
     return path
 
 
-def prepare_out_dir(out_dir: Path, overwrite: bool) -> None:
-    """Create ``out_dir``; refuse (SceneError on ``--out``) one that holds an earlier run unless ``overwrite``, which
-    removes that run's files first (nothing else in the folder)."""
+def earlier_run_files(out_dir: Path, overwrite: bool) -> list[Path]:
+    """The files of an earlier run in ``out_dir``; refused (SceneError on ``--out``) unless ``overwrite``."""
     earlier = [out_dir / name for name in RUN_FILES if (out_dir / name).exists()]
     if earlier and not overwrite:
         raise SceneError(str(out_dir), "--out", f"holds a run already ({earlier[0].name}): choose another folder or "
                          "pass --overwrite")
-    for path in earlier:
+    return earlier
+
+
+def prepare_out_dir(out_dir: Path, overwrite: bool) -> None:
+    """Create ``out_dir``; refuse one that holds an earlier run unless ``overwrite``, which removes that run's files
+    first (nothing else in the folder)."""
+    for path in earlier_run_files(out_dir, overwrite):
         path.unlink()
     out_dir.mkdir(parents=True, exist_ok=True)
 
@@ -87,11 +92,12 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
     """
     plan = run_settings(scene)
     out_dir = Path(out_dir) if out_dir is not None else default_out_dir(plan.name)
-    prepare_out_dir(out_dir, overwrite)
-    write_resolved(scene, out_dir / "scene.resolved.toml")
+    earlier_run_files(out_dir, overwrite)
     config = runtime.init(arch, precision, threads)
     particles = particle_set(scene)
-    simulation = build_simulation(scene, particles)
+    simulation = build_simulation(scene, particles)  # what only the built scene shows is refused before any file
+    prepare_out_dir(out_dir, overwrite)
+    write_resolved(scene, out_dir / "scene.resolved.toml")
     recorders = open_recorders(out_dir, run_info(scene, particles, simulation, git_commit()),
                                rerun=plan.rerun, hdf5=plan.hdf5, live=live)
     add_output(simulation, recorders, plan.interval)

@@ -4,6 +4,8 @@ Each check raises :class:`~tidemmps.contract.tables.SceneValueError` naming the 
 
 - a block particle closer than d0/2 to a ``[[wall]]`` surface or inside a wall region (the DEM would push it out
   with an impact's force at the first step), closer than d0 to a particle of another block or to a support disc;
+- a block particle buried in a ``[[mound]]``, more than d0/2 inside its polygon (the DEM does not see the mound's
+  stones: the block would sink through them; blocks rest on its surface, on its support discs);
 - a point probe buried in a wall or a solid block;
 - a ``[[fluid]]`` region (or a filled mound) of which every lattice site lies in a wall;
 - a wall polyline drawn the wrong way round: its solid side (right of the direction of travel) covers the water
@@ -38,6 +40,7 @@ def check_placement(scene, blocks: list[tuple[str, BlockShape]]) -> None:
     if has_fluid(scene):
         _check_water(scene, blocks, walls, thickness)
     _check_blocks_against_walls(scene, blocks, walls, thickness)
+    _check_blocks_against_mounds(scene, blocks)
     _check_blocks_against_blocks(scene, blocks)
     _check_probes(scene, blocks, walls, thickness)
 
@@ -85,6 +88,21 @@ def _check_blocks_against_walls(scene, blocks, walls, thickness: float) -> None:
                 raise SceneValueError(key, f"block '{shape.name}' overlaps wall[{index}] (a particle centre "
                                       f"{gap.min() * 1e3:.3g} mm from its surface, less than d0/2 = "
                                       f"{0.5 * d0 * 1e3:.3g} mm): move the block off the wall")
+
+
+def _check_blocks_against_mounds(scene, blocks) -> None:
+    d0 = block_spacing(scene)
+    for index, mound in enumerate(scene.mound):
+        shape = region(mound)
+        for key, block in blocks:
+            particles = block.particle_positions()
+            buried = shape.contains(particles) & (_distance_to_segments(particles, _segments(shape)) > 0.5 * d0 * (
+                1.0 + TOUCH_TOLERANCE))
+            if buried.any():
+                raise SceneValueError(key, f"block '{block.name}' lies inside mound[{index}] ({buried.sum()} of its "
+                                      f"{block.particle_count} particles more than d0/2 inside): the blocks do not "
+                                      "see the mound's stones and would sink through them; put it on the surface "
+                                      f"(mound[{index}].supports = true gives the discs it rests on)")
 
 
 def _check_blocks_against_blocks(scene, blocks) -> None:

@@ -262,7 +262,7 @@ class Scene(SceneModel):
         self._check_drains()
         placed = self._check_blocks()
         blocks = {shape.name for _, shape in placed}
-        self._check_waves(blocks)
+        self._check_waves(placed)
         if self.coupling.highlight_block and self.coupling.highlight_block not in blocks:
             raise SceneValueError("coupling.highlight_block", f"no block named '{self.coupling.highlight_block}'")
         seen: set[str] = set()
@@ -329,8 +329,9 @@ class Scene(SceneModel):
                 placed.append((key, shape))
         return placed
 
-    def _check_waves(self, blocks: set[str]) -> None:
-        """Wave makers need the wave model and lie on its grid, outside the sponges; the wave model runs alone."""
+    def _check_waves(self, blocks: list[tuple[str, BlockShape]]) -> None:
+        """Wave makers need the wave model and lie on its grid, outside the sponges; the wave model runs alone
+        (``blocks``: every block with the key of its table)."""
         waves = self.boussinesq
         if waves is None:
             if self.wave_maker:
@@ -342,15 +343,16 @@ class Scene(SceneModel):
             raise SceneValueError("boussinesq", "a wave model with MPS water or blocks needs an [interface] joining "
                                   "them (or remove [boussinesq])")
         if self.interface is not None:
-            self._check_interface()
+            self._check_interface(blocks)
         for index, maker in enumerate(self.wave_maker):
             if not waves.x_min + waves.sponge_left < maker.x < waves.x_max - waves.sponge_right:
                 raise SceneValueError(f"wave_maker[{index}].x", f"{maker.x:g} must lie on the wave grid "
                                       f"[{waves.x_min:g}, {waves.x_max:g}] outside the sponges")
 
-    def _check_interface(self) -> None:
+    def _check_interface(self, blocks: list[tuple[str, BlockShape]]) -> None:
         """The MPS water lies landward of x_I = boussinesq.x_max, the piston can travel its stroke inside the domain,
-        and the interface end of the wave grid has no sponge."""
+        the interface end of the wave grid has no sponge, and the blocks lie landward of the piston's reach (seaward
+        of it there is no MPS water to move them, and the piston would run into them)."""
         waves, interface, domain = self.boussinesq, self.interface, self.domain
         x_i = waves.x_max
         if not has_fluid(self):
@@ -369,6 +371,13 @@ class Scene(SceneModel):
         if not domain.x_min < x_i < domain.x_max:
             raise SceneValueError("boussinesq.x_max", f"the interface x_I = {x_i:g} m must lie inside the domain "
                                   f"{domain.describe()}")
+        landward = x_i + interface.max_stroke
+        for key, shape in blocks:
+            seaward = float(shape.world_outline()[:, 0].min())
+            if seaward < landward - 1e-9:
+                raise SceneValueError(key, f"block '{shape.name}' reaches x = {seaward:.4g} m, seaward of the "
+                                      f"piston's reach x_I + interface.max_stroke = {landward:g} m (no MPS water "
+                                      "moves it there, and the piston would run into it): move it landward")
 
     def _check_gauge_position(self, index: int, probe) -> None:
         waves = self.boussinesq
@@ -444,9 +453,13 @@ def schema_reference_markdown() -> str:
         "outside), probe and block names must be unique, block sides must be whole multiples of d0, and two",
         "particle spacings must fit across the domain. `[[block_row]]` names its blocks `<name>_<layer>_<index>`.",
         "Placement (`tidemmps/scene/overlaps.py`): no block particle closer than d0/2 to a wall surface or inside a",
-        "wall, closer than d0 to another block's particle or a support disc (exact touching passes); no point probe",
-        "inside a wall or a solid block; every fluid region keeps water; a wall polyline whose solid side (right of",
-        "travel) covers the water and whose other side holds little of it is refused as drawn the wrong way round.",
+        "wall, closer than d0 to another block's particle or a support disc (exact touching passes), or more than",
+        "d0/2 inside a mound (the blocks do not see its stones); no point probe inside a wall or a solid block;",
+        "every fluid region keeps water; a wall polyline whose solid side (right of travel) covers the water and",
+        "whose other side holds little of it is refused as drawn the wrong way round. With an `[interface]`, no",
+        "block seaward of x_I + `max_stroke` (the piston's reach), and the MPS water beside the interface must stand",
+        "at the wave model's still-water level over its depth there (checked when the particles are built, before",
+        "any file is written).",
         "",
         "| table | key | type | default | constraint | description |",
         "|---|---|---|---|---|---|",

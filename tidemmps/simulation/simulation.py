@@ -2,7 +2,8 @@
 
     before the first step: the callbacks due at the start (the frame at t = 0)
     until the stop time, a step limit or a stop request, step():
-        dt = min(time.dt, every stage's stable Δt), shortened to land on the next output, exchange or stop time
+        dt = min(time.dt, every stage's stable Δt); the time to the next output, exchange or stop cut into equal
+             steps no longer than that
         every stage advances from t to t + dt, in order
         t ← t + dt; the step's statistics are gathered from the stages
         the callbacks due now run, in the order they were added (health first)
@@ -14,6 +15,7 @@ simply has no block stage. A callback is a callable ``callback(sim)`` with an op
 
 from __future__ import annotations
 
+import math
 import time as wallclock
 from dataclasses import replace
 
@@ -27,9 +29,8 @@ from tidemmps.simulation.clock import Clock
 from tidemmps.simulation.schedules import IterationInterval, Schedule
 
 TIME_TOLERANCE_REL = 1e-12  # a time within this fraction of max(1 s, the stop time) of a target counts as reached
-# A step that would stop short of the next target by less than this fraction of itself is halved with the rest, so
-# that two equal steps reach the target instead of a full step and a sliver.
-SLIVER_FRACTION = 0.1
+# Steps that reach a target: gap/dt within this of a whole number counts as that number of steps (round-off).
+WHOLE_STEPS_TOLERANCE = 1e-9
 
 
 class Simulation:
@@ -108,9 +109,14 @@ class Simulation:
         return self.last_step
 
     def _aligned(self, dt: float) -> float:
-        """``dt`` shortened to land on the next target: the next step of a stage on its own clock, and — unless every
-        stage runs on such a clock (a wave-only run, whose frames come at the first step at or after each output
-        time) — the next time a time-scheduled callback runs, and the stop time."""
+        """The time to the next target cut into the fewest equal steps no longer than ``dt``. Targets: the next step
+        of a stage on its own clock, and — unless every stage runs on such a clock (a wave-only run, whose frames
+        come at the first step at or after each output time) — the next time a time-scheduled callback runs, and
+        the stop time.
+
+        Equal steps, not full steps and a remainder: the MPS density-deviation source scales as 1/Δt², and a step
+        sequence such as 2, 2, 1 ms per 5 ms exchange of the wave interface left the still water's pressure at
+        2.4 times hydrostatic, oscillating with the pattern (docs/validation/coupling.md §7c)."""
         targets = [t for t in (stage.next_exchange_time() for stage in self.stages) if t is not None]
         if len(targets) < len(self.stages):
             targets += [t for t in (schedule.next_time() for schedule, _ in self.callbacks) if t is not None]
@@ -120,11 +126,9 @@ class Simulation:
         if not ahead:
             return dt
         gap = min(ahead) - self.time
-        if dt > gap + tolerance:
-            return gap
-        if tolerance < gap - dt < SLIVER_FRACTION * dt:
-            return 0.5 * gap
-        return dt
+        if dt >= gap - tolerance:
+            return dt if dt <= gap + tolerance else gap
+        return gap / math.ceil(gap / dt - WHOLE_STEPS_TOLERANCE)
 
     def _start(self) -> None:
         self._started = True
