@@ -73,11 +73,13 @@ def parser() -> argparse.ArgumentParser:
                        help="dam-break resolutions L/l0 (default 20 40 80)")
     bench.add_argument("--steps", type=int, default=60, help="timed steps per resolution after warm-up")
     bench.add_argument("--threads", type=int, default=0, help="CPU threads (default: all cores)")
-    bench.add_argument("--suite", choices=["all", "mps", "dem", "waves"], default="all",
-                       help="what to time: the MPS step and PPE solvers, the DEM blocks, the Boussinesq waves, or "
-                       "all of them (default)")
+    bench.add_argument("--suite", choices=["all", "mps", "dem", "waves", "flume"], default="all",
+                       help="what to time: the MPS step and PPE solvers, the DEM blocks, the Boussinesq waves, all "
+                       "of them (default), or the shares of a step of the 2008 flume (not in 'all')")
     bench.add_argument("--blocks", type=int, nargs="+", default=[10, 100, 1000],
                        help="DEM bed sizes in blocks of 32 particles (default 10 100 1000)")
+    bench.add_argument("--spacings", type=float, nargs="+", default=[0.02, 0.01],
+                       help="flume water spacings l0 [m] (default 0.02, the default setting, and 0.01, the documented)")
     return top
 
 

@@ -95,8 +95,10 @@ FINE = 0.005  # [m] the draft test's spacing: 16 x 8 particles per block (see FL
 
 @pytest.fixture(scope="module")
 def still_water_fine():
-    """The same tank at l0 = d0 = 5 mm, the sinker held (its landing needs stiffer springs at this d0)."""
-    scene = load_named_scene("block_in_still_water", [f"mps.particle_spacing={FINE}", "block[2].fixed=true"])
+    """The same tank at l0 = d0 = 5 mm, the sinker held (its landing needs stiffer springs at this d0), 1.5 s after
+    the floating block's release (the draft is the mean of the last 0.5 s)."""
+    scene = load_named_scene("block_in_still_water", [f"mps.particle_spacing={FINE}", "block[2].fixed=true",
+                                                      "time.stop=2.0"])
     return scene, *run_in_memory(scene)
 
 

@@ -86,9 +86,9 @@ def measured_start(recorder) -> float:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="measured: this 12 s run at two MPS steps per exchange misses at the node "
-                   "m10_5 (+0.154 H; the others -0.081 ... +0.022 H); the documented 25 s runs: the coupled standing "
-                   "wave 5-13 % of H lower at the antinodes (m11_5 -0.132 H, m11_0 -0.102 H) and up to 7 % higher at "
-                   "the nodes; docs/validation/coupling.md §7b")
+                   "m10_5 (+0.154 H; the others -0.081 ... +0.022 H); the documented 25 s runs (equal steps): "
+                   "two-way, the antinodes within 7 % of H but the nodes +24 ... +32 % high and growing (a 0.6-1.1 s "
+                   "oscillation builds up); one-way, no growth, -0.106 ... +0.021 H; docs/validation/coupling.md §7c")
 def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
     """Over the measured periods, the mean wave height at each MPS gauge in front of the wall (depth-method gauges)
     is that of the same gauge in the Boussinesq-only flume within 10 % of H."""

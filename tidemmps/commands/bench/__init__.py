@@ -1,5 +1,6 @@
 """``tidemmps bench``: speed of the MPS step and the PPE solvers (``mps.py``), of the DEM blocks and the water–block
-coupling (``dem.py``), of the Boussinesq model (``waves.py``), as CSV and PNG charts.
+coupling (``dem.py``), of the Boussinesq model (``waves.py``), as CSV and PNG charts; the shares of a step of the
+2008 flume (``flume.py``, only when asked: ``--suite flume``).
 
 The DEM and wave suites report their cost against the MPS step of the finest dam break, measured in the same run.
 """
@@ -10,13 +11,14 @@ import os
 from pathlib import Path
 
 from tidemmps import runtime
-from tidemmps.commands.bench import dem, mps, waves
+from tidemmps.commands.bench import dem, flume, mps, waves
 
 
 def run_bench(out_dir: Path, resolutions: list[int], steps: int, threads: int = 0, suite: str = "all",
-              block_counts: tuple[int, ...] = (10, 100, 1000)) -> list[Path]:
-    """Run the chosen ``suite`` ("all", "mps", "dem" or "waves") and write its CSV files and charts into
-    ``out_dir``.
+              block_counts: tuple[int, ...] = (10, 100, 1000),
+              spacings: tuple[float, ...] = (0.02, 0.01)) -> list[Path]:
+    """Run the chosen ``suite`` ("all", "mps", "dem", "waves" or "flume") and write its CSV files and charts into
+    ``out_dir`` ("all" leaves out the flume, minutes per spacing).
 
     The DEM and wave suites also time the finest dam break (fewer steps when the MPS suite is not run) as their
     baseline.
@@ -36,6 +38,8 @@ def run_bench(out_dir: Path, resolutions: list[int], steps: int, threads: int = 
         written += dem.run_coupling_suite(out_dir, block_counts, steps)
     if suite in ("all", "waves"):
         written += waves.run_waves_suite(out_dir, steps, _baseline(mps_rows, max(resolutions), steps))
+    if suite == "flume":
+        written += flume.run_flume_suite(out_dir, spacings, steps)
     return written
 
 
@@ -46,6 +50,7 @@ def _baseline(mps_rows: list[dict], resolution: int, steps: int) -> dict:
 
 
 def command(args) -> int:
-    for path in run_bench(args.out, args.resolutions, args.steps, args.threads, args.suite, tuple(args.blocks)):
+    for path in run_bench(args.out, args.resolutions, args.steps, args.threads, args.suite, tuple(args.blocks),
+                           tuple(args.spacings)):
         print(f"wrote {path}")
     return 0
