@@ -23,7 +23,7 @@ def submerged_blocks_scene(band_width):
     blocks = [{"kind": "rectangle", "name": f"b{k}", "center": [0.15 + 0.2 * k, 0.14], "width": w, "height": h,
                "fixed": True} for k, (w, h) in enumerate(SIZES)]
     return build_scene(
-        domain={"x_min": 0.0, "x_max": 0.7, "z_min": 0.0, "z_max": 0.4}, time={"stop": 2.0, "dt": 1e-3},
+        domain={"x_min": 0.0, "x_max": 0.7, "z_min": 0.0, "z_max": 0.4}, time={"stop": 1.5, "dt": 1e-3},
         mps={"particle_spacing": L0}, coupling={"band_width": band_width},
         fluid=[{"kind": "box", "x_min": 0.0, "x_max": 0.7, "z_min": 0.0, "z_max": 0.28}],
         wall=[{"kind": "polyline", "points": [[0.0, 0.4], [0.0, 0.0], [0.7, 0.0], [0.7, 0.4]]}], block=blocks)
@@ -95,10 +95,15 @@ FINE = 0.005  # [m] the draft test's spacing: 16 x 8 particles per block (see FL
 
 @pytest.fixture(scope="module")
 def still_water_fine():
-    """The same tank at l0 = d0 = 5 mm, the sinker held (its landing needs stiffer springs at this d0), 1.5 s after
-    the floating block's release (the draft is the mean of the last 0.5 s)."""
-    scene = load_named_scene("block_in_still_water", [f"mps.particle_spacing={FINE}", "block[2].fixed=true",
-                                                      "time.stop=2.0"])
+    """The floating block of the same scene alone at l0 = d0 = 5 mm, in a tank cut to 0.24 m (8 cm of water on
+    either side of it), 1.5 s after its release (the draft is the mean of the last 0.5 s)."""
+    width = 0.24
+    floating = ('block=[{kind="rectangle", name="floating", center=[0.12, 0.31], width=0.08, height=0.04, '
+                'density=500.0, release_time=0.5}]')
+    scene = load_named_scene("block_in_still_water", [
+        f"mps.particle_spacing={FINE}", "time.stop=2.0", f"domain.x_max={width}", f"fluid[0].x_max={width}",
+        f"wall[0].points=[[0.0, 0.45], [0.0, 0.0], [{width}, 0.0], [{width}, 0.45]]", floating,
+        "coupling.highlight_block=floating", "probe=[]"])
     return scene, *run_in_memory(scene)
 
 
