@@ -152,8 +152,8 @@ def _series(recorder, name):
 
 def test_still_water_beside_the_piston_is_hydrostatic():
     """The coupled wall with the waves off (0.1 mm), its 2 ms steps inside the 5 ms exchanges: the mean pressure at
-    mid-depth is ρ g d within 8 % from 0.2 s to 0.6 s (measured 0.953). The loop's 2, 2, 1 ms steps per exchange once held it at
-    2.4 ρ g d (the density source scales as 1/Δt²; docs/validation/coupling.md §7c)."""
+    mid-depth is ρ g d within 8 % from 0.2 s to 0.6 s (measured 0.953). The loop's 2, 2, 1 ms steps per exchange
+    once held it at 2.4 ρ g d (the density source scales as 1/Δt²; docs/validation/coupling.md §7c)."""
     scene = load_named_scene("coupled_wall", ["wave_maker[0].height=0.0001", "time.stop=0.6",
                                               "output.interval=0.02"])
     _, recorder = run_in_memory(scene)
