@@ -17,6 +17,7 @@ import pytest
 
 from tests.conftest import load_named_scene, run_in_memory
 from tidemmps.boussinesq import dispersion
+from tidemmps.contract.kinds import FLUID
 from tidemmps.diagnostics.waves import harmonic_amplitude, incident_reflected, period_heights
 from tidemmps.scene.wave_model import wave_model
 
@@ -152,7 +153,7 @@ def _series(recorder, name):
 
 def test_still_water_beside_the_piston_is_hydrostatic():
     """The coupled wall with the waves off (0.1 mm), its 2 ms steps inside the 5 ms exchanges: the mean pressure at
-    mid-depth is ρ g d within 8 % from 0.2 s to 0.6 s (measured 0.953). The loop's 2, 2, 1 ms steps per exchange
+    mid-depth is ρ g d within 6 % from 0.2 s to 0.6 s (measured 0.953). The loop's 2, 2, 1 ms steps per exchange
     once held it at 2.4 ρ g d (the density source scales as 1/Δt²; docs/validation/coupling.md §7c)."""
     scene = load_named_scene("coupled_wall", ["wave_maker[0].height=0.0001", "time.stop=0.6",
                                               "output.interval=0.02"])
@@ -162,7 +163,7 @@ def test_still_water_beside_the_piston_is_hydrostatic():
         if frame.time < 0.2:
             continue
         z, p = frame.particles.position[:, 1], frame.particles.pressure
-        band = (frame.particles.kind == 0) & (z > 0.15) & (z < 0.25)
+        band = (frame.particles.kind == FLUID) & (z > 0.15) & (z < 0.25)
         ratios.append(np.mean(p[band] / (scene.physics.density * GRAVITY * (STILL_WATER_LEVEL - z[band]))))
     print(f"still water beside the piston: p / rho g d at mid-depth {np.mean(ratios):.3f}")
-    assert abs(np.mean(ratios) - 1.0) < 0.08
+    assert abs(np.mean(ratios) - 1.0) < 0.06

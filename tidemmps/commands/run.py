@@ -74,11 +74,10 @@ def earlier_run_files(out_dir: Path, overwrite: bool) -> list[Path]:
     return earlier
 
 
-def prepare_out_dir(out_dir: Path, overwrite: bool) -> None:
-    """Create ``out_dir``; refuse one that holds an earlier run unless ``overwrite``, which removes that run's files
-    first (nothing else in the folder)."""
-    for path in earlier_run_files(out_dir, overwrite):
-        path.unlink()
+def prepare_out_dir(out_dir: Path, earlier: list[Path]) -> None:
+    """Create ``out_dir``, removing the ``earlier`` run's files (those of ``earlier_run_files``; nothing else)."""
+    for path in earlier:
+        path.unlink(missing_ok=True)
     out_dir.mkdir(parents=True, exist_ok=True)
 
 
@@ -92,11 +91,11 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
     """
     plan = run_settings(scene)
     out_dir = Path(out_dir) if out_dir is not None else default_out_dir(plan.name)
-    earlier_run_files(out_dir, overwrite)
+    earlier = earlier_run_files(out_dir, overwrite)
     config = runtime.init(arch, precision, threads)
     particles = particle_set(scene)
     simulation = build_simulation(scene, particles)  # what only the built scene shows is refused before any file
-    prepare_out_dir(out_dir, overwrite)
+    prepare_out_dir(out_dir, earlier)
     write_resolved(scene, out_dir / "scene.resolved.toml")
     recorders = open_recorders(out_dir, run_info(scene, particles, simulation, git_commit()),
                                rerun=plan.rerun, hdf5=plan.hdf5, live=live)

@@ -20,6 +20,7 @@ from tidemmps.scene.build import build_simulation
 from tidemmps.scene.builtin import builtin_scene_path
 from tidemmps.scene.geometry import particle_set
 from tidemmps.scene.run_info import run_info
+from tidemmps.scene.waves import maker_period
 from tidemmps.simulation import add_output
 
 SCENE = "caisson_mound_blocks"
@@ -50,6 +51,7 @@ def bench_flume(spacing: float, steps: int) -> dict:
     sim = build_simulation(scene, particles)
     with tempfile.TemporaryDirectory() as folder:
         recorders = open_recorders(Path(folder), run_info(scene, particles, sim), rerun=True, hdf5=True)
+        first_output = len(sim.callbacks)
         add_output(sim, recorders, scene.output.interval)
         try:
             while sim.time < WARMUP_TIME:
@@ -60,10 +62,9 @@ def bench_flume(spacing: float, steps: int) -> dict:
             fluid = sim.stage("fluid")
             ppe = _Timed(fluid.pressure_solver.solve)
             fluid.pressure_solver.solve = ppe
-            output = [(k, _Timed(callback)) for k, (_, callback) in enumerate(sim.callbacks)
-                      if type(callback).__name__ in ("FrameOutput", "StepStatistics")]
-            for k, timed in output:
-                sim.callbacks[k] = (sim.callbacks[k][0], timed)
+            output = [_Timed(callback) for _, callback in sim.callbacks[first_output:]]  # what add_output added
+            sim.callbacks[first_output:] = [(schedule, timed) for (schedule, _), timed
+                                            in zip(sim.callbacks[first_output:], output)]
             t0, start = sim.time, time.perf_counter()
             for _ in range(steps):
                 sim.step()
@@ -72,7 +73,7 @@ def bench_flume(spacing: float, steps: int) -> dict:
         finally:
             sim.finish("completed")
             recorders.close("completed")
-    period = max(maker.period for maker in scene.wave_maker)
+    period = max(maker_period(maker) for maker in scene.wave_maker)
     row = {"l0_m": spacing, "dt_max_s": scene.time.dt, "fluid_particles": fluid.counts()["fluid"],
            "particles": fluid.state.count, "steps": steps, "sim_time_s": simulated,
            "ms_per_step": 1e3 * wall / steps, "wall_s_per_wave_period": wall * period / simulated}
@@ -81,7 +82,7 @@ def bench_flume(spacing: float, steps: int) -> dict:
         shares[SHARES.get(name, "mps")] += timed.seconds
     shares["mps"] -= ppe.seconds
     shares["ppe"] = ppe.seconds
-    shares["recording"] = sum(timed.seconds for _, timed in output)
+    shares["recording"] = sum(timed.seconds for timed in output)
     row.update({f"share_{key}": value / wall for key, value in shares.items()})
     row["share_other"] = 1.0 - sum(value / wall for value in shares.values())
     return row
