@@ -2,7 +2,7 @@
 through the scene loader.
 
 - the wave model's open end alone: in one-way mode it lets a wave out of the grid (what the two-way end does when
-  the MPS surface beside it moves with the wave);
+  the MPS surface beside it moves with the wave), and it never sends back more than a shorter wave brings;
 - the coupled flume of ``scenes/coupled_wall.toml`` against the same flume in the wave model alone
   (``scenes/coupled_wall_boussinesq.toml``): the standing wave in front of the wall, the wave reflected offshore
   through the interface into the sponge, the piston's travel.
@@ -19,6 +19,7 @@ from tests.conftest import load_named_scene, run_in_memory
 from tidemmps.boussinesq import dispersion
 from tidemmps.contract.kinds import FLUID
 from tidemmps.diagnostics.waves import harmonic_amplitude, incident_reflected, period_heights
+from tidemmps.scene.settings import interface_celerity
 from tidemmps.scene.wave_model import wave_model
 
 GRAVITY = 9.81
@@ -55,7 +56,8 @@ def reflection_coefficient(x, times, eta, period, depth, x_range, start):
 
 def test_one_way_open_end_lets_a_wave_out():
     """regular_waves_flat without its right sponge, its right end open (one-way, with the phase speed of the
-    wave): the wave leaving there is reflected by less than 3 % (kh = 0.82; a bare wall reflects 100 %)."""
+    wave): the wave leaving there is reflected by less than 5 % (measured 3.7 %, kh = 0.82; a bare wall reflects
+    100 %)."""
     scene = load_named_scene("regular_waves_flat", ["boussinesq.sponge_right=0"])
     omega = 2.0 * math.pi / 1.9
     solver = wave_model(scene, PassiveEnd(omega / dispersion.wavenumber(omega, 0.5, GRAVITY)))
@@ -68,7 +70,29 @@ def test_one_way_open_end_lets_a_wave_out():
     ratio, height = reflection_coefficient(solver.grid.x, np.array(times), np.array(records), 1.9, 0.5,
                                            (20.0, 51.0), stop - MEASURED_PERIODS * 1.9)
     print(f"one-way open end: reflection {ratio:.4f}, incident height {height:.4g} m")
-    assert ratio < 0.03
+    assert ratio < 0.05
+
+
+@pytest.mark.parametrize("period", [1.2, 0.95, 0.85, 0.75, 0.65, 0.55])
+def test_open_end_never_amplifies_a_shorter_wave(period):
+    """coupled_wall's wave grid, its end open (one-way, c that of the scene's 1.9 s wave), a 4 mm wave of a shorter
+    period (the second harmonic and below, kh = 1.2 ... 5.3): the end sends back less than arrives. A c condition
+    cannot absorb such waves (measured 0.15 at 1.2 s, 0.32 at 0.95 s, 0.92 at 0.55 s); an end that sends back more
+    (the cubic ghost: 15 times at 0.85 s) builds an oscillation up in the coupled flume (docs/validation/coupling.md
+    §7d)."""
+    scene = load_named_scene("coupled_wall", [f"wave_maker[0].period={period}", "wave_maker[0].height=0.004",
+                                              f"interface.absorption_period={PERIOD}"])
+    solver = wave_model(scene, PassiveEnd(interface_celerity(scene)))
+    times, records = [], []
+    stop = 30.0  # the front is at the end by ~2 s; 8 periods are fitted at the end
+    while solver.time < stop:
+        solver.step()
+        times.append(solver.time)
+        records.append(solver.eta.copy())
+    ratio, height = reflection_coefficient(solver.grid.x, np.array(times), np.array(records), period,
+                                           STILL_WATER_LEVEL, (8.3, 9.9), stop - 8 * period)
+    print(f"T = {period} s: reflection {ratio:.3f}, incident height {height:.4g} m")
+    assert ratio < 1.0
 
 
 @pytest.fixture(scope="module")
@@ -86,10 +110,10 @@ def measured_start(recorder) -> float:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured: this 12 s run at two MPS steps per exchange misses at the node "
-                   "m10_5 (+0.154 H; the others -0.081 ... +0.022 H); the documented 25 s runs (equal steps): "
-                   "two-way, the antinodes within 7 % of H but the nodes +24 ... +32 % high and growing (a 0.6-1.1 s "
-                   "oscillation builds up); one-way, no growth, -0.106 ... +0.021 H; docs/validation/coupling.md §7c")
+@pytest.mark.xfail(strict=True, reason="measured: this 12 s run (two MPS steps per exchange, 4 periods from 4.4 s, "
+                   "the build-up included) misses at the node m10_5 (+0.136 H; the others -0.064 ... +0.008 H); the "
+                   "documented 25 s runs over 10 periods: two-way -0.120 ... +0.030 H (the antinode m11_5 misses), "
+                   "one-way -0.070 ... +0.051 H; docs/validation/coupling.md §7d")
 def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
     """Over the measured periods, the mean wave height at each MPS gauge in front of the wall (depth-method gauges)
     is that of the same gauge in the Boussinesq-only flume within 10 % of H."""
@@ -110,7 +134,7 @@ def test_reflected_wave_leaves_offshore(flumes):
     """The standing wave does not grow (the reflected wave leaves through the interface into the sponge): from
     the first two measured periods to the last two, the mean height at each gauge changes by less than 15 % of H
     more than in the wave model alone (an interface that traps the reflection grew it by 60 %). The offshore wave
-    heights and the reflection coefficient on the wave grid are printed (docs/validation/coupling.md §7b: 0.61
+    heights and the reflection coefficient on the wave grid are printed (docs/validation/coupling.md §7d: 0.63
     against the wave model's 0.84 in the 25 s run)."""
     coupled, alone = flumes
     for name in MPS_GAUGES:

@@ -21,8 +21,9 @@ piston at the start of the step: a wave reflected in the MPS domain raises η_M 
 ``one_way`` mode P_I = c η_e, a passive absorbing end that sees nothing of the MPS. P_I is taken implicitly with
 the momentum step (its P terms move into the last row of the tridiagonal system): a P_I lagging one step made the
 dispersive term (β + 1/3) h² ∂_t P_xx of the last face reflect a third of a wave leaving the grid. The ghost cell
-beyond the end continues η_xxx. Measured (tests/physics/test_wave_interface.py): the one-way end reflects 1.9 %
-of a wave at kh = 0.82.
+beyond the end is the linear extrapolation of η, which keeps the end passive at every frequency. Measured
+(tests/physics/test_wave_interface.py): the one-way end reflects 3.7 % of a wave at kh = 0.82, less than all of
+every shorter wave.
 Such a solver steps *ahead* of the loop: the step from t to t + Δt is taken when the loop reaches t, so that the
 piston, driven over that interval from what arrives at the end (``arriving_discharge`` = P_e + c η_e at the start
 of the step), and the grid's end carry the same interval.
@@ -162,10 +163,13 @@ class BoussinesqSolver(Stage):
 
     @staticmethod
     def _end_ghost(eta: np.ndarray) -> float:
-        """η beyond the open end, extrapolated so that η_xxx at the last face is that of the face before (a ghost
-        from the end elevation, 2η_I − η_N, errs by ~k²Δx² η, which η_xxx divides by Δx³: measured, with the first-order
-        P_I of that stage, the end reflected 18 % of a wave at kh = 0.82, with this ghost 10 %)."""
-        return float(4.0 * eta[-1] - 6.0 * eta[-2] + 4.0 * eta[-3] - eta[-4])
+        """η beyond the open end, the linear extrapolation 2η_N − η_{N−1}, so that the end is passive at every
+        frequency. Measured on the coupled wall's grid (docs/validation/coupling.md §7d), reflection of a wave
+        leaving it: 2.5 % at T = 1.9 s, 32 % at the second harmonic, 0.98 at T = 0.45 s (kh = 8, where a c condition
+        can absorb nothing). The cubic that continued η_xxx (4η_N − 6η_{N−1} + 4η_{N−2} − η_{N−3}) let the long wave
+        out better (1.0 %) but sent back 1.4 times the second harmonic and 15 times a wave of 0.85 s: fed by the
+        standing wave's nonlinearity, a 1.2 Hz oscillation built up at the end and, two-way, filled the nodes."""
+        return float(2.0 * eta[-1] - eta[-2])
 
     def _continuity(self, eta: np.ndarray, discharge: np.ndarray, t_half: float) -> np.ndarray:
         dt, dx = self.dt, self.grid.cell_size
@@ -203,7 +207,7 @@ class BoussinesqSolver(Stage):
         """−g D η_x + β g h³ η_xxx + 2β g h² h_x η_xx on the interior faces, D with η^{n+1}."""
         g, dx = self.settings.gravity, self.grid.cell_size
         right = [eta[-1], eta[-2]] if self.interface is None else [self._end_ghost(eta)] * 2
-        e = np.concatenate(([eta[1], eta[0]], eta, right))  # mirrored ghosts at a wall, 2η_I − η_N at an open end
+        e = np.concatenate(([eta[1], eta[0]], eta, right))  # mirrored ghosts at a wall, 2η_N − η_{N−1} at an open end
         n = len(eta)
         em2, em1, e0, ep1 = e[1:n], e[2:n + 1], e[3:n + 2], e[4:n + 3]  # η_{j−2}, η_{j−1}, η_j, η_{j+1} at face j
         depth = self._h_faces + 0.5 * (em1 + e0)
