@@ -95,6 +95,8 @@ def test_reinjection_puts_drained_water_back_beside_the_piston():
     old = fluid.sinks
     fluid.sinks = ParticleSinks([(12.0, 13.0, 0.37, 0.8)], old.lo, old.hi, old.particle_volume, old.max_lost)
     simulation.run()
+    # the exchange due next: what drained after the last one (the drain takes about a particle per exchange) goes back
+    interface.reinjection.apply(interface.surface.last, interface.velocity)
     kind = fluid.state.kind.to_numpy()[: fluid.state.active_count]
     water = int(np.count_nonzero(kind == FLUID))
     drained, injected = fluid.sinks.drained, interface.reinjection.particles
