@@ -1,5 +1,5 @@
-"""Command line: ``tidemmps run | check | validate | calibrate | view | bench``; parses and dispatches to
-``tidemmps.commands.<command>.command(args)``.
+"""Command line: ``tidemmps run | check | validate | calibrate | view | bench | sweep | chart``; parses and
+dispatches to ``tidemmps.commands.<command>.command(args)``.
 
 Bad input ends with one line on stderr naming the file and key, and exit status 2; a run that had to stop
 (NaN, escape, solver divergence) ends with one line saying what, where and what to change, exit status 3.
@@ -80,7 +80,36 @@ def parser() -> argparse.ArgumentParser:
                        help="DEM bed sizes in blocks of 32 particles (default 10 100 1000)")
     bench.add_argument("--spacings", type=float, nargs="+", default=[0.02, 0.01],
                        help="flume water spacings l0 [m] (default 0.02, the default setting, and 0.01, the documented)")
+    sweep = sub.add_parser("sweep", help="run a grid of settings, one recorded run per point in parallel "
+                           "processes (or on a Dask cluster), and tabulate named metrics of each (CSV)")
+    _scene_arguments(sweep, optional=False)
+    sweep.add_argument("--grid", action="append", required=True, metavar="TABLE.KEY=V1,V2,...",
+                       help="a key and its values (repeatable; the grid is their product)")
+    sweep.add_argument("--metric", action="append", required=True, metavar="NAME",
+                       help="a metric of each run (repeatable or comma-separated): " + ", ".join(_metric_names()))
+    sweep.add_argument("--out", type=Path, help="sweep folder (default recordings/sweep-SCENE); run again with the "
+                       "same folder to finish an interrupted sweep")
+    sweep.add_argument("--workers", type=int, default=0, help="points at once on this machine (default: cores / "
+                       "--threads)")
+    sweep.add_argument("--threads", type=int, default=1, help="CPU threads per run (default 1)")
+    sweep.add_argument("--precision", default="f64", choices=["f64", "f32"], help="floating point (default f64)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", help="run the points on this Dask scheduler instead "
+                       "(tcp://host:8786; needs pip install 'tidemmps[sweep]')")
+    chart = sub.add_parser("chart", help="charts of a sweep: each error against wall time with the Pareto front, "
+                           "against each numeric grid key with the observed order (PNG, orders.csv)")
+    chart.add_argument("sweep", type=Path, help="the sweep.csv of tidemmps sweep")
+    chart.add_argument("--error", action="append", required=True, metavar="METRIC[=TARGET]",
+                       help="an error to chart: |METRIC - TARGET|, or the metric itself without a target "
+                       "(repeatable), e.g. still_pressure_mid=1")
+    chart.add_argument("--cost", default="wall_time_s", help="the cost axis of the frontier (default wall_time_s)")
+    chart.add_argument("--out", type=Path, help="folder for the charts (default: the sweep's)")
     return top
+
+
+def _metric_names() -> list[str]:
+    from tidemmps.commands.metrics import METRICS
+
+    return list(METRICS)
 
 
 def main(argv: list[str] | None = None) -> int:

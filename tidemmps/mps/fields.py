@@ -25,6 +25,7 @@ MPSConstants = ti.types.struct(
     gamma_r=float,   # source relaxation [-]
     source=ti.i32,   # PPE source: SOURCE_DENSITY, SOURCE_MIXED or SOURCE_HS_ECS (kernels_ppe.py)
     gamma_m=float,   # weight of the density deviation in the mixed source [-]
+    tau_m=float,     # > 0: that weight is Δt/τ_m (at most 1) [s]
     coll_dist=float,  # collision distance [m]
     coll_e=float,    # collision restitution [-]
     clip_negative=ti.i32,

@@ -6,7 +6,8 @@ PPE row i (fluid or wall, not surface), Koshizuka & Oka (1996) with artificial c
     Σ_j a w_ij (p_i − p_j) + (α_c ρ/Δt²) p_i = γ_r (ρ/Δt²) (n*_i − n0)/n0,      a = 2d/(λ n0_l)
 
 or, with the mixed source of Tanaka & Masunaga (2010) (docs/physics.md §2.7, n* in place of nᵏ), right-hand
-side (ρ/Δt) [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i];
+side (ρ/Δt) [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i], γ fixed or Δt/τ (a relaxation time τ: the density term
+(ρ/(Δt τ)) (n* − n0)/n0 then moves the water by a Δt-independent velocity);
 or, with the higher-order source (HS, Khayyer & Gotoh 2009) and its error compensation (ECS, Khayyer & Gotoh
 2011; docs/physics.md §2.2, §2.4), right-hand side (ρ/(n0 Δt)) [D*_i + |εᵏ_i| Dᵏ_i + |Dᵏ_i| εᵏ_i], where
 D = Dn/Dt (``operators.density_rate``, at r*, u* or at the start of the step) and εᵏ = (nᵏ − n0)/n0.
@@ -108,7 +109,8 @@ def source(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, dt):
     deviation = (f.number_density[i] - c.n0_n) / c.n0_n
     b = 0.0
     if c.source == SOURCE_MIXED:
-        b = c.rho / dt * (c.gamma_m * deviation / dt - (1.0 - c.gamma_m) * divergence(state, nb, f, c, i))
+        gamma = c.gamma_m if c.tau_m <= 0.0 else ti.min(1.0, dt / c.tau_m)
+        b = c.rho / dt * (gamma * deviation / dt - (1.0 - gamma) * divergence(state, nb, f, c, i))
     elif c.source == SOURCE_HS_ECS:
         error = (f.number_density_start[i] - c.n0_n) / c.n0_n
         rate = f.density_rate_start[i]

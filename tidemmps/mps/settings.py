@@ -22,6 +22,7 @@ class MPSSettings:
     source_relaxation: float
     source: str              # PPE source: "density" (KO96), "mixed" (Tanaka & Masunaga 2010), "hs_ecs" (Khayyer & Gotoh)
     density_weight: float    # γ of the mixed source
+    density_relaxation_time: float  # τ: γ = Δt/τ when > 0 [s]
     gradient: str            # "ko96" or "cmps"
     gradient_correction: bool
     collision_distance: float

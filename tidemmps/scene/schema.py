@@ -148,6 +148,10 @@ class MPSConfig(SceneModel):
     density_weight: float = Field(
         0.01, gt=0, le=1, description="gamma [-] of the mixed source: weight of the number-density deviation "
         "against the velocity divergence (Tanaka & Masunaga 2010 use 0.01-0.05).")
+    density_relaxation_time: float = Field(
+        0.0, ge=0, description="tau [s] of the mixed source: above 0 its density weight is gamma = dt/tau at "
+        "every step (at most 1), so that a density error relaxes over tau of simulated time whatever the step; "
+        "0: the fixed density_weight (docs/physics.md §2.7).")
     gradient: Literal["ko96", "cmps"] = Field(
         "ko96", description="Pressure gradient: 'ko96' (KO98 p-hat form) or 'cmps' (Khayyer & Gotoh 2008; see docs/validation/mps.md)."
     )
