@@ -392,6 +392,28 @@ def test_mixed_source_is_the_velocity_divergence_plus_the_weighted_density_devia
     np.testing.assert_allclose(div[interior], sum(DIVERGENCE), rtol=1e-2)
 
 
+@pytest.mark.parametrize("dt", [DT, 0.5 * DT])
+def test_a_relaxation_time_makes_the_mixed_source_weight_dt_over_tau(dt):
+    """mps.density_relaxation_time τ: the mixed source with γ = Δt/τ at every step, the same right-hand side as a
+    fixed density_weight of Δt/τ (docs/physics.md §2.7), at either Δt."""
+    tau = 50.0 * DT
+
+    def rhs(*overrides):
+        scene = enclosed_box_scene("ko96", 'mps.source="mixed"', *overrides)
+        solver = build_simulation(scene).stage("fluid")
+        x = solver.state.x.to_numpy()
+        v = np.zeros_like(x)
+        v[:] = np.array(DIVERGENCE) * (x - 0.5 * BOX)
+        solver.state.v.from_numpy(v)
+        solver.prepare_pressure_system(dt)
+        return solver.assembled_system()[1]
+
+    relaxed = rhs(f"mps.density_relaxation_time={tau}", "mps.density_weight=0.5")  # the weight is not used
+    fixed = rhs(f"mps.density_weight={dt / tau}")
+    assert np.abs(fixed).max() > 0
+    np.testing.assert_allclose(relaxed, fixed, rtol=1e-12, atol=1e-12 * np.abs(fixed).max())
+
+
 # --- HS + ECS source (Khayyer & Gotoh 2009, 2011) -------------------------------------------------------------
 START_JITTER = 0.05  # [l0] standard deviation of the fluid's start positions about the lattice: εᵏ of both signs
 START_SPEED = 0.05  # [m/s] of the random start velocities: Dn/Dt of both signs (the ECS terms act where

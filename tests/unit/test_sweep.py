@@ -35,7 +35,7 @@ def test_every_point_is_a_row_with_its_metrics_and_resolved_settings(first_sweep
     assert [r["mps.source"] for r in written] == ["density", "mixed"]
     for row in written:
         assert row["status"] == "completed" and row["exit_status"] == "0"
-        assert row["point"] == point_id({"mps.source": row["mps.source"]})
+        assert row["point"] == point_id({"mps.source": row["mps.source"]}, BASE)
         assert float(row["mps.particle_spacing"]) == 0.01 and float(row["time.dt"]) == 0.002  # resolved settings
         assert row["output.rerun"] == "False" and row["precision"] == "f64"
         # settled still water: the bottom pressure near rho g d, the level near the fill height
@@ -88,6 +88,12 @@ def test_bad_input_is_one_line_and_exit_2_before_any_run(arguments, named, tmp_p
     err = capsys.readouterr().err.strip()
     assert status == 2 and len(err.splitlines()) == 1 and named in err, err
     assert not (tmp_path / "s" / CSV_NAME).exists()
+
+
+def test_a_point_is_named_by_its_values_and_the_sweep_s_overrides():
+    point = {"time.dt": "0.001", "mps.source": "mixed"}
+    assert point_id(point, BASE) == point_id(dict(reversed(point.items())), BASE)
+    assert point_id(point, BASE) != point_id(point, [*BASE, "mps.particle_spacing=0.005"])  # another sweep
 
 
 def test_grid_values_keep_bracketed_commas():

@@ -2,7 +2,7 @@
 
 Each point of the grid (the product of the ``--grid`` values, on top of the ``--set`` overrides; the rerun
 recording is off unless a ``--set`` turns it on) is a ``tidemmps run`` in its own process, into
-``OUT/runs/<point>/``, where ``<point>`` is a hash of the point's overrides. The named metrics
+``OUT/runs/<point>/``, where ``<point>`` is a hash of the ``--set`` overrides and the point's values. The named metrics
 (``tidemmps.commands.metrics``) are measured from each run folder. ``OUT/sweep.csv`` gets one row per point: the
 point, its grid values, how the run ended, the metrics, the run folder, and the resolved settings of the run
 (every key of the scene's single tables, ``mps.*``, ``time.*``, ..., and the precision and threads it ran with).
@@ -72,9 +72,10 @@ def grid_points(grid: dict[str, list[str]]) -> list[dict[str, str]]:
     return [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
 
 
-def point_id(point: dict[str, str]) -> str:
-    """A stable name for a point: the first 12 hex digits of the SHA-1 of its sorted overrides."""
-    text = "\n".join(f"{k}={point[k]}" for k in sorted(point))
+def point_id(point: dict[str, str], base: list[str] = ()) -> str:
+    """A stable name for a point: the first 12 hex digits of the SHA-1 of the ``--set`` overrides and the point's
+    sorted values (a sweep rerun with other ``--set`` values into the same folder reruns every point)."""
+    text = "\n".join([*base, "--", *(f"{k}={point[k]}" for k in sorted(point))])
     return hashlib.sha1(text.encode()).hexdigest()[:12]
 
 
@@ -172,7 +173,7 @@ def sweep(scene: str, grid: dict[str, list[str]], metrics: list[str], out_dir: P
     rows: dict[str, dict] = {}
     pending = []
     for point in points:
-        name = point_id(point)
+        name = point_id(point, base)
         row = earlier.get(name)
         if row is not None and row.get("status") in FINISHED:
             missing = [m for m in metrics if row.get(m, "") == ""]
@@ -184,11 +185,11 @@ def sweep(scene: str, grid: dict[str, list[str]], metrics: list[str], out_dir: P
     report(f"sweep: {len(points)} points, {len(points) - len(pending)} done before, {len(pending)} to run")
     jobs = {name: (str(source), point_overrides(list(base), point), str(out_dir / "runs" / name), list(metrics),
                    threads, precision) for name, point in pending}
-    points_by_name = {point_id(p): p for p in points}
+    points_by_name = {point_id(p, base): p for p in points}
 
     def finished(name: str, row: dict) -> None:
         rows[name] = {"point": name, **points_by_name[name], **row}
-        write_rows(csv_path, [rows[point_id(p)] for p in points if point_id(p) in rows], first)
+        write_rows(csv_path, [rows[point_id(p, base)] for p in points if point_id(p, base) in rows], first)
         shown = ", ".join(f"{m} {row[m]:.4g}" for m in metrics if isinstance(row.get(m), float))
         report(f"  {name} {points_by_name[name]}: {row['status']}; {shown}")
 
@@ -200,7 +201,7 @@ def sweep(scene: str, grid: dict[str, list[str]], metrics: list[str], out_dir: P
             futures = {pool.submit(run_point, *job): name for name, job in jobs.items()}
             for future in concurrent.futures.as_completed(futures):
                 finished(futures[future], future.result())
-    ordered = [rows[point_id(p)] for p in points]
+    ordered = [rows[point_id(p, base)] for p in points]
     write_rows(csv_path, ordered, first)
     return ordered
 
