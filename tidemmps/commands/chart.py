@@ -8,7 +8,7 @@ For each error, into the sweep's folder unless told otherwise:
   point, the Pareto front (no other point is both cheaper and more accurate) joined and labelled: the
   speed–accuracy frontier;
 - ``convergence_<error>.png``: the error against each numeric grid key (l0, Δt, tolerance, ...) on log–log axes,
-  one line per combination of the other grid keys, with the observed order (the least-squares slope of
+  one line per combination of the other grid keys that varies it, with the observed order (the least-squares slope of
   log error against log key) in the legend;
 - ``orders.csv``: those orders, one row per error, key and line.
 
@@ -107,14 +107,16 @@ def chart(sweep_csv: Path, errors: list[str], cost: str = "wall_time_s", out_dir
         label, metric, target = parse_error(spec, columns, str(sweep_csv))
         values = np.array([_number(r[metric]) for r in rows])
         error = np.abs(values - target) if target is not None else np.abs(values)
-        figure, axes = plt.subplots(figsize=(7, 5))
+        figure, axes = plt.subplots(figsize=(10, 6))
         axes.scatter(costs, error, color="tab:gray", label="points")
         front = pareto_front(costs, error)
         axes.plot(costs[front], error[front], "o-", color="tab:red", label="Pareto front")
         for i in front:
-            axes.annotate(labels[i], (costs[i], error[i]), fontsize=7, xytext=(4, 4), textcoords="offset points")
-        axes.set_xscale("log")
-        axes.set_yscale("log")
+            note = axes.annotate(labels[i], (costs[i], error[i]), fontsize=7, xytext=(4, 4),
+                                 textcoords="offset points")
+            note.set_in_layout(False)  # a long label must not shrink the axes
+        _log_axes(axes)
+        axes.margins(x=0.35)  # room for the labels of the front's cheapest and dearest points
         axes.set_xlabel(cost)
         axes.set_ylabel(label)
         axes.set_title(f"{label} against {cost}")
@@ -130,14 +132,15 @@ def chart(sweep_csv: Path, errors: list[str], cost: str = "wall_time_s", out_dir
                 for group, members in groups.items():
                     x = np.array([_number(rows[i][key]) for i in members])
                     y = error[members]
+                    if np.unique(x).size < 2:  # a single value of this key: no line, no order
+                        continue
                     order = np.argsort(x)
                     p = observed_order(x, y)
                     name = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in zip(others, group)) or "all"
                     orders.append({"error": label, "key": key, "line": name, "points": len(members),
                                    "observed_order": p})
                     panel.plot(x[order], y[order], "o-", label=f"{name}: order {p:.2f}")
-                panel.set_xscale("log")
-                panel.set_yscale("log")
+                _log_axes(panel)
                 panel.set_xlabel(key)
                 panel.set_ylabel(label)
                 panel.legend(fontsize=7)
@@ -149,6 +152,17 @@ def chart(sweep_csv: Path, errors: list[str], cost: str = "wall_time_s", out_dir
         writer.writerows(orders)
     files.append(out_dir / "orders.csv")
     return files
+
+
+def _log_axes(axes) -> None:
+    """Log–log axes; past a decade of x, no labels on the minor ticks (they overlap), within one they are all."""
+    from matplotlib.ticker import NullFormatter
+
+    axes.set_xscale("log")
+    axes.set_yscale("log")
+    low, high = axes.get_xlim()
+    if high > 10.0 * low:
+        axes.xaxis.set_minor_formatter(NullFormatter())
 
 
 def _save(figure, path: Path) -> Path:
