@@ -86,8 +86,6 @@ def chart(sweep_csv: Path, errors: list[str], cost: str = "wall_time_s", out_dir
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     keys, rows = read_sweep(sweep_csv)
     columns = list(rows[0]) if rows else []
     if cost not in columns:
@@ -100,58 +98,72 @@ def chart(sweep_csv: Path, errors: list[str], cost: str = "wall_time_s", out_dir
     out_dir = Path(out_dir) if out_dir else Path(sweep_csv).parent
     out_dir.mkdir(parents=True, exist_ok=True)
     numeric = [k for k in keys if all(math.isfinite(_number(r[k])) for r in rows)]
-    files, orders = [], []
     costs = np.array([_number(r[cost]) for r in rows])
-    labels = [", ".join(f"{k.split('.')[-1]}={r[k]}" for k in keys) for r in rows]
+    files, orders = [], []
     for spec in errors:
         label, metric, target = parse_error(spec, columns, str(sweep_csv))
         values = np.array([_number(r[metric]) for r in rows])
         error = np.abs(values - target) if target is not None else np.abs(values)
-        figure, axes = plt.subplots(figsize=(10, 6))
-        axes.scatter(costs, error, color="tab:gray", label="points")
-        front = pareto_front(costs, error)
-        axes.plot(costs[front], error[front], "o-", color="tab:red", label="Pareto front")
-        for i in front:
-            note = axes.annotate(labels[i], (costs[i], error[i]), fontsize=7, xytext=(4, 4),
-                                 textcoords="offset points")
-            note.set_in_layout(False)  # a long label must not shrink the axes
-        _log_axes(axes)
-        axes.margins(x=0.35)  # room for the labels of the front's cheapest and dearest points
-        axes.set_xlabel(cost)
-        axes.set_ylabel(label)
-        axes.set_title(f"{label} against {cost}")
-        axes.legend()
-        files.append(_save(figure, out_dir / f"frontier_{label}.png"))
+        files.append(_frontier_chart(out_dir / f"frontier_{label}.png", rows, keys, costs, cost, error, label))
         if numeric:
-            figure, panels = plt.subplots(1, len(numeric), figsize=(6 * len(numeric), 5), squeeze=False)
-            for panel, key in zip(panels[0], numeric):
-                others = [k for k in keys if k != key]
-                groups: dict[tuple, list[int]] = {}
-                for i, r in enumerate(rows):
-                    groups.setdefault(tuple(r[k] for k in others), []).append(i)
-                for group, members in groups.items():
-                    x = np.array([_number(rows[i][key]) for i in members])
-                    y = error[members]
-                    if np.unique(x).size < 2:  # a single value of this key: no line, no order
-                        continue
-                    order = np.argsort(x)
-                    p = observed_order(x, y)
-                    name = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in zip(others, group)) or "all"
-                    orders.append({"error": label, "key": key, "line": name, "points": len(members),
-                                   "observed_order": p})
-                    panel.plot(x[order], y[order], "o-", label=f"{name}: order {p:.2f}")
-                _log_axes(panel)
-                panel.set_xlabel(key)
-                panel.set_ylabel(label)
-                panel.legend(fontsize=7)
-            figure.suptitle(f"{label}: convergence")
-            files.append(_save(figure, out_dir / f"convergence_{label}.png"))
+            path = out_dir / f"convergence_{label}.png"
+            files.append(_convergence_chart(path, rows, keys, numeric, error, label, orders))
     with (out_dir / "orders.csv").open("w", newline="") as handle:
         writer = csv.DictWriter(handle, ["error", "key", "line", "points", "observed_order"])
         writer.writeheader()
         writer.writerows(orders)
     files.append(out_dir / "orders.csv")
     return files
+
+
+def _frontier_chart(path: Path, rows, keys, costs, cost: str, error, label: str) -> Path:
+    """Error against cost, every point grey, the Pareto front joined in red and labelled with its grid values."""
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(10, 6))
+    axes.scatter(costs, error, color="tab:gray", label="points")
+    front = pareto_front(costs, error)
+    axes.plot(costs[front], error[front], "o-", color="tab:red", label="Pareto front")
+    for i in front:
+        text = ", ".join(f"{k.split('.')[-1]}={rows[i][k]}" for k in keys)
+        note = axes.annotate(text, (costs[i], error[i]), fontsize=7, xytext=(4, 4), textcoords="offset points")
+        note.set_in_layout(False)  # a long label must not shrink the axes
+    _log_axes(axes)
+    axes.margins(x=0.35)  # room for the labels of the front's cheapest and dearest points
+    axes.set_xlabel(cost)
+    axes.set_ylabel(label)
+    axes.set_title(f"{label} against {cost}")
+    axes.legend()
+    return _save(figure, path)
+
+
+def _convergence_chart(path: Path, rows, keys, numeric, error, label: str, orders: list[dict]) -> Path:
+    """One panel per numeric key: the error against it, a line (and an observed order, added to ``orders``) per
+    combination of the other keys under which it varies."""
+    import matplotlib.pyplot as plt
+
+    figure, panels = plt.subplots(1, len(numeric), figsize=(6 * len(numeric), 5), squeeze=False)
+    for panel, key in zip(panels[0], numeric):
+        others = [k for k in keys if k != key]
+        groups: dict[tuple, list[int]] = {}
+        for i, r in enumerate(rows):
+            groups.setdefault(tuple(r[k] for k in others), []).append(i)
+        for group, members in groups.items():
+            x = np.array([_number(rows[i][key]) for i in members])
+            y = error[members]
+            if np.unique(x).size < 2:  # a single value of this key: no line, no order
+                continue
+            order = np.argsort(x)
+            p = observed_order(x, y)
+            name = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in zip(others, group)) or "all"
+            orders.append({"error": label, "key": key, "line": name, "points": len(members), "observed_order": p})
+            panel.plot(x[order], y[order], "o-", label=f"{name}: order {p:.2f}")
+        _log_axes(panel)
+        panel.set_xlabel(key)
+        panel.set_ylabel(label)
+        panel.legend(fontsize=7)
+    figure.suptitle(f"{label}: convergence")
+    return _save(figure, path)
 
 
 def _log_axes(axes) -> None:

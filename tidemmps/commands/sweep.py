@@ -21,6 +21,7 @@ import concurrent.futures
 import csv
 import hashlib
 import itertools
+import json
 import math
 import os
 import subprocess
@@ -92,13 +93,12 @@ def run_point(scene: str, overrides: list[str], run_dir: str, metrics: list[str]
                "--threads", str(threads), "--precision", precision]
     for override in overrides:
         command += ["--set", override]
-    done = subprocess.run(command, capture_output=True, text=True)
     folder = Path(run_dir)
-    row = {"exit_status": done.returncode, "run_dir": str(folder)}
     summary = folder / "run.json"
+    summary.unlink(missing_ok=True)  # an earlier attempt's summary must not stand for this one
+    done = subprocess.run(command, capture_output=True, text=True)
+    row = {"exit_status": done.returncode, "run_dir": str(folder)}
     if summary.is_file():
-        import json
-
         info = json.loads(summary.read_text())
         row["status"] = info["status"].split(":")[0]
         row["message"] = info["status"].partition(": ")[2]
