@@ -54,6 +54,17 @@ def reflection_coefficient(x, times, eta, period, depth, x_range, start):
     return abs(reflected) / abs(incident), 2.0 * abs(incident)
 
 
+def open_end_reflection(solver, stop, period, depth, x_range, periods):
+    """Step the wave model alone to ``stop`` and fit (reflection, incident height) over its last ``periods``."""
+    times, records = [], []
+    while solver.time < stop:
+        solver.step()
+        times.append(solver.time)
+        records.append(solver.eta.copy())
+    return reflection_coefficient(solver.grid.x, np.array(times), np.array(records), period, depth, x_range,
+                                  stop - periods * period)
+
+
 def test_one_way_open_end_lets_a_wave_out():
     """regular_waves_flat without its right sponge, its right end open (one-way, with the phase speed of the
     wave): the wave leaving there is reflected by less than 5 % (measured 3.7 %, kh = 0.82; a bare wall reflects
@@ -61,14 +72,8 @@ def test_one_way_open_end_lets_a_wave_out():
     scene = load_named_scene("regular_waves_flat", ["boussinesq.sponge_right=0"])
     omega = 2.0 * math.pi / 1.9
     solver = wave_model(scene, PassiveEnd(omega / dispersion.wavenumber(omega, 0.5, GRAVITY)))
-    times, records = [], []
-    stop = 60.0  # the front reaches the end at ~25 s, what it reflects is back at 20 m by ~50 s
-    while solver.time < stop:
-        solver.step()
-        times.append(solver.time)
-        records.append(solver.eta.copy())
-    ratio, height = reflection_coefficient(solver.grid.x, np.array(times), np.array(records), 1.9, 0.5,
-                                           (20.0, 51.0), stop - MEASURED_PERIODS * 1.9)
+    # the front reaches the end at ~25 s, what it reflects is back at 20 m by ~50 s
+    ratio, height = open_end_reflection(solver, 60.0, 1.9, 0.5, (20.0, 51.0), MEASURED_PERIODS)
     print(f"one-way open end: reflection {ratio:.4f}, incident height {height:.4g} m")
     assert ratio < 0.05
 
@@ -83,14 +88,8 @@ def test_open_end_never_amplifies_a_shorter_wave(period):
     scene = load_named_scene("coupled_wall", [f"wave_maker[0].period={period}", "wave_maker[0].height=0.004",
                                               f"interface.absorption_period={PERIOD}"])
     solver = wave_model(scene, PassiveEnd(interface_celerity(scene)))
-    times, records = [], []
-    stop = 30.0  # the front is at the end by ~2 s; 8 periods are fitted at the end
-    while solver.time < stop:
-        solver.step()
-        times.append(solver.time)
-        records.append(solver.eta.copy())
-    ratio, height = reflection_coefficient(solver.grid.x, np.array(times), np.array(records), period,
-                                           STILL_WATER_LEVEL, (8.3, 9.9), stop - 8 * period)
+    # the front is at the end by ~2 s; 8 periods are fitted at the end
+    ratio, height = open_end_reflection(solver, 30.0, period, STILL_WATER_LEVEL, (8.3, 9.9), 8)
     print(f"T = {period} s: reflection {ratio:.3f}, incident height {height:.4g} m")
     assert ratio < 1.0
 

@@ -26,8 +26,8 @@ import numpy as np
 from tidemmps.errors import SceneError
 
 
-def read_sweep(path: Path) -> tuple[list[str], list[dict]]:
-    """(grid keys, rows) of a ``sweep.csv``; SceneError if it is missing or not one."""
+def read_sweep(path: Path) -> tuple[list[str], list[str], list[dict]]:
+    """(grid keys, columns, rows) of a ``sweep.csv``; SceneError if it is missing or not one."""
     path = Path(path)
     if not path.is_file():
         raise SceneError(str(path), "", "file not found (expected the sweep.csv of tidemmps sweep)")
@@ -37,7 +37,7 @@ def read_sweep(path: Path) -> tuple[list[str], list[dict]]:
         rows = list(reader)
     if "point" not in columns or "status" not in columns:
         raise SceneError(str(path), "", "not a sweep.csv (no point and status columns)")
-    return columns[columns.index("point") + 1: columns.index("status")], rows
+    return columns[columns.index("point") + 1: columns.index("status")], columns, rows
 
 
 def parse_error(spec: str, columns: list[str], source: str) -> tuple[str, str, float | None]:
@@ -86,8 +86,7 @@ def chart(sweep_csv: Path, errors: list[str], cost: str = "wall_time_s", out_dir
     import matplotlib
 
     matplotlib.use("Agg")
-    keys, rows = read_sweep(sweep_csv)
-    columns = list(rows[0]) if rows else []
+    keys, columns, rows = read_sweep(sweep_csv)
     if cost not in columns:
         raise SceneError(str(sweep_csv), cost, "no such column for --cost")
     if not errors:

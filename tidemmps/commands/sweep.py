@@ -159,9 +159,10 @@ def sweep(scene: str, grid: dict[str, list[str]], metrics: list[str], out_dir: P
     if not metrics:
         raise SceneError("--metric", "", f"give at least one --metric, from {', '.join(METRICS)}")
     source = scene_path(scene)
-    points = grid_points(grid)
-    for point in points:  # a bad key or value is refused before anything runs
-        load_scene(source, point_overrides(list(base), point))
+    named = {point_id(point, base): point for point in grid_points(grid)}  # in the grid's order
+    overrides = {name: point_overrides(list(base), point) for name, point in named.items()}
+    for name in named:  # a bad key or value is refused before anything runs
+        load_scene(source, overrides[name])
     out_dir = Path(out_dir)
     try:
         (out_dir / "runs").mkdir(parents=True, exist_ok=True)
@@ -172,8 +173,7 @@ def sweep(scene: str, grid: dict[str, list[str]], metrics: list[str], out_dir: P
     first = ["point", *grid, "status", "exit_status", "message", *metrics, "run_dir"]
     rows: dict[str, dict] = {}
     pending = []
-    for point in points:
-        name = point_id(point, base)
+    for name in named:
         row = earlier.get(name)
         if row is not None and row.get("status") in FINISHED:
             missing = [m for m in metrics if row.get(m, "") == ""]
@@ -181,17 +181,16 @@ def sweep(scene: str, grid: dict[str, list[str]], metrics: list[str], out_dir: P
                 row.update(measure(Path(row["run_dir"]), missing))
             rows[name] = row
         else:
-            pending.append((name, point))
-    report(f"sweep: {len(points)} points, {len(points) - len(pending)} done before, {len(pending)} to run")
-    jobs = {name: (str(source), point_overrides(list(base), point), str(out_dir / "runs" / name), list(metrics),
-                   threads, precision) for name, point in pending}
-    points_by_name = {point_id(p, base): p for p in points}
+            pending.append(name)
+    report(f"sweep: {len(named)} points, {len(named) - len(pending)} done before, {len(pending)} to run")
+    jobs = {name: (str(source), overrides[name], str(out_dir / "runs" / name), list(metrics), threads, precision)
+            for name in pending}
 
     def finished(name: str, row: dict) -> None:
-        rows[name] = {"point": name, **points_by_name[name], **row}
-        write_rows(csv_path, [rows[point_id(p, base)] for p in points if point_id(p, base) in rows], first)
+        rows[name] = {"point": name, **named[name], **row}
+        write_rows(csv_path, [rows[n] for n in named if n in rows], first)
         shown = ", ".join(f"{m} {row[m]:.4g}" for m in metrics if isinstance(row.get(m), float))
-        report(f"  {name} {points_by_name[name]}: {row['status']}; {shown}")
+        report(f"  {name} {named[name]}: {row['status']}; {shown}")
 
     if scheduler:
         _run_on_dask(scheduler, jobs, finished)
@@ -201,7 +200,7 @@ def sweep(scene: str, grid: dict[str, list[str]], metrics: list[str], out_dir: P
             futures = {pool.submit(run_point, *job): name for name, job in jobs.items()}
             for future in concurrent.futures.as_completed(futures):
                 finished(futures[future], future.result())
-    ordered = [rows[point_id(p, base)] for p in points]
+    ordered = [rows[name] for name in named]
     write_rows(csv_path, ordered, first)
     return ordered
 
