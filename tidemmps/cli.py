@@ -47,8 +47,9 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress output")
     check = sub.add_parser("check", help="validate a scene and print what it would build, without running it")
     _scene_arguments(check, optional=False)
-    validate = sub.add_parser("validate", help="compare a recorded dam break with Martin & Moyce (1952), n^2 = 2, "
-                              "over a scan of common time shifts (CSV and PNG)")
+    validate = sub.add_parser("validate", help="compare a recorded dam break with its experiment (CSV and "
+                              "PNG): Martin & Moyce (1952), n^2 = 2, over a scan of common time shifts, or, for a "
+                              "scene with wall_pressure probes, the MARIN wall pressure (Buchner 2002)")
     validate.add_argument("run", type=Path, help="run folder (scene.resolved.toml and run.h5)")
     validate.add_argument("--shift", type=float, help="common shift dT in T = t sqrt(2g/L) units for points.csv "
                           "and the chart (default: the scan's best)")

@@ -3,6 +3,8 @@ PPE Laplacian (exact for quadratic fields in the interior), the pressure gradien
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from conftest import build_scene, load_named_scene
@@ -340,7 +342,7 @@ def cmps_box() -> Prepared:
 
 
 def test_cmps_gradient_of_a_linear_field_vanishes_in_the_interior(cmps_box):
-    """Khayyer & Gotoh's pair term (p_i + p_j) − (p̂_i + p̂_j) (docs/physics.md §2.1) with p̂ the neighbourhood minimum:
+    """Khayyer & Gotoh's pair term (p_i + p_j) − (p̂_i + p̂_j) (docs/physics.md §1.4) with p̂ the neighbourhood minimum:
     for linear p, p − p̂ is the same constant M at every particle whose neighbours all have full discs, so the
     antisymmetric sum of 2M r_ij w / r² vanishes on the lattice — CMPS is *not* exact for a linear pressure.
     This pins that property; particles within 2 r_e,n of the walls (where p̂ of a WALL misses its dummies) do move.
@@ -472,3 +474,54 @@ def test_hs_ecs_source_is_the_time_derivative_of_n_plus_the_compensating_terms()
     assert agree.sum() > 100 and (rows & (error * rate_start < 0)).sum() > 100
     assert np.abs(compensation[agree]).min() > 0 and np.abs(compensation[rows & ~agree]).max() == 0
     assert np.abs(compensation[rows]).max() > 0.01 * np.abs(main[rows]).max()
+
+
+def test_an_oscillation_time_makes_the_density_term_independent_of_dt():
+    """mps.density_oscillation_time T: the KO96 source with γ_r = (Δt/T)² at every step, the same right-hand side
+    as a fixed source_relaxation of (Δt/T)² (docs/physics.md §1.4), and so the same at Δt and Δt/2: the density
+    term ρ (n* − n0)/(n0 T²) does not depend on the step."""
+    period = 5.0 * DT
+
+    def rhs(dt, *overrides):
+        scene = enclosed_box_scene("ko96", *overrides)
+        solver = build_simulation(scene).stage("fluid")
+        x = solver.state.x.to_numpy()
+        solver.state.x.from_numpy(0.5 * BOX + (x - 0.5 * BOX) * 0.99)  # compressed by 1 %: n* > n0
+        solver.prepare_pressure_system(dt)
+        return solver.assembled_system()[1]
+
+    timed = {dt: rhs(dt, f"mps.density_oscillation_time={period}", "mps.source_relaxation=0.7")  # γ_r unused
+             for dt in (DT, 0.5 * DT)}
+    for dt, b in timed.items():
+        fixed = rhs(dt, f"mps.source_relaxation={(dt / period) ** 2}")
+        assert np.abs(fixed).max() > 0
+        np.testing.assert_allclose(b, fixed, rtol=1e-12, atol=1e-12 * np.abs(fixed).max())
+    np.testing.assert_allclose(timed[0.5 * DT], timed[DT], rtol=1e-9, atol=1e-9 * np.abs(timed[DT]).max())
+
+
+def test_the_damped_source_weights_the_density_and_the_divergence_as_derived():
+    """source = "damped" (docs/physics.md §2.8): b = (1 − q)² ρ (n* − n0)/(n0 Δt²) − 2q(1 − q) (ρ/Δt) ⟨∇·u*⟩,
+    q = exp(−Δt/T), built here from the tested KO96 (γ_r = 1: the density term) and mixed (the divergence term)
+    sources on a compressed lattice moving with a known divergence."""
+    period, weight = 3.0 * DT, 0.3
+
+    def rhs(*overrides):
+        scene = enclosed_box_scene("ko96", *overrides)
+        solver = build_simulation(scene).stage("fluid")
+        x = solver.state.x.to_numpy()
+        solver.state.x.from_numpy(0.5 * BOX + (x - 0.5 * BOX) * 0.995)
+        v = np.zeros_like(x)
+        v[:] = np.array(DIVERGENCE) * (x - 0.5 * BOX)
+        solver.state.v.from_numpy(v)
+        solver.prepare_pressure_system(DT)
+        return solver.assembled_system()[1]
+
+    density = rhs("mps.source_relaxation=1.0")
+    mixed = rhs('mps.source="mixed"', f"mps.density_weight={weight}")
+    divergence_term = (weight * density - mixed) / (1 - weight)  # (ρ/Δt) ⟨∇·u*⟩
+    q = math.exp(-DT / period)
+    expected = (1 - q) ** 2 * density - 2 * q * (1 - q) * divergence_term
+    damped = rhs('mps.source="damped"', f"mps.density_oscillation_time={period}")
+    # both terms matter here
+    assert np.abs(2 * q * (1 - q) * divergence_term).max() > 0.1 * np.abs((1 - q) ** 2 * density).max()
+    np.testing.assert_allclose(damped, expected, rtol=0, atol=1e-9 * np.abs(expected).max())

@@ -12,8 +12,18 @@ import pytest
 
 from tests.unit.test_cli_and_recordings import tidemmps
 from tidemmps.commands.validate import SHIFTS_T
-from tidemmps.diagnostics import martin_moyce
-from tidemmps.diagnostics.validation import best_shift, read_reference, shift_scan
+from tidemmps.commands.validate_pressure import layout_of
+from tidemmps.diagnostics import marin, martin_moyce
+from tidemmps.diagnostics.validation import (
+    best_shift,
+    first_crossing,
+    read_reference,
+    running_mean,
+    shift_scan,
+    wall_pressure_errors,
+)
+from tidemmps.errors import SceneError
+from tidemmps.scene import load_scene
 
 L, G = 0.146, 9.81
 T_PER_S, TAU_PER_S = math.sqrt(2 * G / L), math.sqrt(G / L)
@@ -129,3 +139,43 @@ def test_validate_bounds_decide_which_shifts_pass(dam_break_run, tmp_path):
     assert loose.returncode == 0 and tight.returncode == 0
     assert len(json.loads((tmp_path / "loose" / "summary.json").read_text())["shifts_meeting_both_bounds"]) == 31
     assert json.loads((tmp_path / "tight" / "summary.json").read_text())["shifts_meeting_both_bounds"] == []
+
+
+def test_shipped_wall_pressures_equal_the_reference_data(reference_data):
+    lines = [line for line in (reference_data / "buchner2002_zhou1999_damBreak_pressure.csv").read_text()
+             .splitlines() if line and not line.startswith("#")][1:]
+    rows = [line.split(",") for line in lines]
+    for sensor, shipped in (("P1", marin.P1), ("P2", marin.P2)):
+        data = np.array([[float(r[1]), float(r[2])] for r in rows if r[0] == sensor])
+        np.testing.assert_array_equal(shipped, data)
+
+
+def test_wall_pressure_features_find_a_known_delay():
+    """A model record that is the measurement 0.2 t* late, sampled every 0.02 t* with noise that the running mean
+    removes: the impact and the secondary peak come 0.2 t* late, the plateau (flat) is the same."""
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 7.4, 0.02)
+    clean = np.interp(t - 0.2, *marin.P1.T, left=0.0)
+    noisy = clean + rng.normal(0.0, 0.02, len(t)) * (clean > 0.05)
+    e = wall_pressure_errors(t, noisy, marin.P1)
+    assert e["impact_dt"] == pytest.approx(0.2, abs=0.02)
+    assert e["secondary_dt"] == pytest.approx(0.2, abs=0.05)
+    assert abs(e["plateau_error"]) < 0.02
+    late = wall_pressure_errors(t, 0.7 * clean, marin.P1)  # 30 % low: the plateau error says so
+    assert late["plateau_error"] == pytest.approx(-0.3, abs=0.01)
+
+
+def test_running_mean_and_first_crossing():
+    t = np.arange(11.0)
+    assert np.allclose(running_mean(t, t.copy(), 2.0)[1:-1], t[1:-1])  # a ramp is unbiased by a centred mean
+    assert first_crossing(t, t.copy(), 2.5) == pytest.approx(2.5)
+    assert math.isnan(first_crossing(t, t.copy(), 20.0))
+
+
+@pytest.mark.parametrize("override, key", [("domain.x_max=4.0", "domain.x_max"), ("probe[0].z=0.3", "probe"),
+                                           ("fluid[0].x_max=0.6", "fluid[0]")])
+def test_the_marin_layout_names_what_does_not_fit(scene_path, override, key):
+    scene = load_scene(scene_path("marin_dam_break"), [override])
+    with pytest.raises(SceneError) as err:
+        layout_of(scene)
+    assert err.value.key == key

@@ -5,7 +5,8 @@ e.g. a stopped run). ``METRICS`` maps each name to its :class:`Metric`; ``tidemm
 these names. The still-tank metrics read the probes of ``scenes/hydrostatic_tank.toml`` (``p_bottom``, ``p_mid``,
 ``level``) and compare with ρ g d, d measured from the centres of the top particle row (half a spacing below the
 fill height, the Dirichlet line p = 0 of the model; tests/physics/test_hydrostatic.py) after ``SETTLE`` s. The
-dam-break metrics are those of ``tidemmps validate`` (Martin & Moyce 1952, n² = 2).
+dam-break metrics are those of ``tidemmps validate`` (Martin & Moyce 1952, n² = 2), the wall-pressure ones its
+MARIN comparison (Buchner 2002, sensor P1).
 """
 
 from __future__ import annotations
@@ -107,6 +108,23 @@ def dam_break_height_error(run_dir: Path) -> float:
     return float(_dam_break(run_dir)["unshifted"]["height_max_error"])
 
 
+@functools.lru_cache(maxsize=8)
+def _wall_pressure(run_dir: str, _h5_mtime: int) -> dict:
+    """The MARIN comparison of ``tidemmps validate`` (its features only, nothing written)."""
+    from tidemmps.commands.validate_pressure import layout_of, read_sensors
+    from tidemmps.diagnostics import marin
+    from tidemmps.diagnostics.validation import wall_pressure_errors
+
+    scene = _scene(Path(run_dir))
+    return wall_pressure_errors(*read_sensors(Path(run_dir), layout_of(scene))["P1"], marin.P1)
+
+
+def _marin(key: str) -> Callable[[Path], float]:
+    def metric(run_dir: Path) -> float:
+        return abs(float(_wall_pressure(str(run_dir), (run_dir / "run.h5").stat().st_mtime_ns)[key]))
+    return metric
+
+
 METRICS = {m.name: m for m in (
     Metric("wall_time_s", "s", "wall time of the run (run.json)", _from_summary("wall_time_s")),
     Metric("particle_steps_per_s", "1/s", "particles times steps per second of wall time (run.json)",
@@ -125,6 +143,12 @@ METRICS = {m.name: m for m in (
            "tidemmps validate reports", dam_break_front_error),
     Metric("dam_break_height_error", "-", "dam break: largest relative column-height error, unshifted",
            dam_break_height_error),
+    Metric("wall_pressure_impact_error", "t*", "MARIN dam break: |impact time at P1 - measured| (tidemmps validate)",
+           _marin("impact_dt")),
+    Metric("wall_pressure_plateau_error", "-", "MARIN dam break: |relative error of the P1 plateau, 3.3 < t* < 4.6|",
+           _marin("plateau_error")),
+    Metric("wall_pressure_secondary_error", "t*", "MARIN dam break: |time of the secondary peak at P1 - measured|",
+           _marin("secondary_dt")),
 )}
 
 

@@ -1,4 +1,6 @@
-"""``tidemmps validate RUN``: a recorded dam break against Martin & Moyce (1952), n² = 2, with a time-shift scan.
+"""``tidemmps validate RUN``: a recorded dam break against its experiment. A scene with ``wall_pressure`` probes is
+the MARIN dam break, compared in ``validate_pressure.py``; any other is compared here with Martin & Moyce (1952),
+n² = 2, with a time-shift scan.
 
 The run's scene (``scene.resolved.toml``) must hold one fluid box twice as high as it is wide (L = its width),
 a ``front`` probe and a ``column_height`` probe at the wall behind the column; the probes' records are read from
@@ -24,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from tidemmps.commands.tables import write_csv
+from tidemmps.commands.validate_pressure import print_summary, validate_wall_pressure
 from tidemmps.diagnostics import martin_moyce
 from tidemmps.diagnostics.validation import (
     FRONT_MAX_T,
@@ -57,12 +60,22 @@ class DamBreakRecord:
     height: np.ndarray  # column height at the back wall [m]
 
 
-def read_dam_break(run_dir: Path) -> DamBreakRecord:
-    """The front and column-height records of a run folder; :class:`SceneError` naming what is missing or unfit."""
-    scene_file = run_dir / "scene.resolved.toml"
+def run_scene(run_dir: Path):
+    """The resolved scene of a run folder; :class:`SceneError` if it has none."""
+    scene_file = Path(run_dir) / "scene.resolved.toml"
     if not scene_file.is_file():
         raise SceneError(str(scene_file), "", "file not found (expected a run folder written by tidemmps run)")
-    layout = dam_break_layout(load_scene(scene_file), martin_moyce.HEIGHT_OVER_WIDTH, ASPECT_TOLERANCE)
+    return load_scene(scene_file)
+
+
+def is_wall_pressure_run(scene) -> bool:
+    """Whether the scene is a wall-pressure (MARIN) comparison: it has a ``wall_pressure`` probe."""
+    return any(p.kind == "wall_pressure" for p in scene.probe)
+
+
+def read_dam_break(run_dir: Path) -> DamBreakRecord:
+    """The front and column-height records of a run folder; :class:`SceneError` naming what is missing or unfit."""
+    layout = dam_break_layout(run_scene(run_dir), martin_moyce.HEIGHT_OVER_WIDTH, ASPECT_TOLERANCE)
     with RunFile(run_dir) as run:
         t_front, front = run.probe(layout.front_probe)
         t_height, height = run.probe(layout.height_probe)
@@ -189,6 +202,15 @@ def _chart(path: Path, rec: DamBreakRecord, shift_s: float, scan: list[dict], fr
 
 
 def command(args) -> int:
+    scene = run_scene(args.run)
+    if is_wall_pressure_run(scene):
+        for flag, value in (("--shift", args.shift), ("--front-bound", args.front_bound),
+                            ("--height-bound", args.height_bound)):
+            if value is not None:
+                raise SceneError(flag, "", "applies to the Martin & Moyce comparison only; this run is a "
+                                 "wall-pressure (MARIN) dam break")
+        print_summary(validate_wall_pressure(args.run, scene, args.out))
+        return 0
     bounds = {k: v for k, v in (("front_bound", args.front_bound), ("height_bound", args.height_bound)) if v is not None}
     r = validate_run(args.run, args.out, args.shift, **bounds)
     u, s = r["unshifted"], r["shifted"]

@@ -76,3 +76,57 @@ def best_shift(scan: list[dict], front_bound: float, height_bound: float) -> dic
     if not rows:
         raise ValueError("no shift compares both the front and the height")
     return min(rows, key=lambda r: max(r["front_max_error"] / front_bound, r["height_max_error"] / height_bound))
+
+
+# The MARIN wall-pressure comparison (issue 15), in t* = t √(g/H) and p* = p/(ρ g H):
+PRESSURE_SMOOTHING_T = 0.1  # the model's pressure is a centred running mean over this window [t*]
+IMPACT_LEVEL = 0.1  # the impact time is the first time p* reaches this [-]
+PLATEAU_T = (3.3, 4.6)  # the window of the plateau after the impact [t*]
+SECONDARY_T = (5.0, 6.6)  # the window searched for the secondary peak (the run-up falling back) [t*]
+
+
+def running_mean(t: np.ndarray, v: np.ndarray, window: float) -> np.ndarray:
+    """The centred mean of ``v`` over the samples within ±window/2 of each time (fewer at the ends)."""
+    lo = np.searchsorted(t, t - window / 2, side="left")
+    hi = np.searchsorted(t, t + window / 2, side="right")
+    c = np.concatenate([[0.0], np.cumsum(v)])
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def first_crossing(t: np.ndarray, v: np.ndarray, level: float) -> float:
+    """The first time ``v`` reaches ``level``, linearly interpolated; NaN if it never does."""
+    above = np.flatnonzero(v >= level)
+    if not len(above):
+        return math.nan
+    k = above[0]
+    if k == 0:
+        return float(t[0])
+    return float(t[k - 1] + (level - v[k - 1]) / (v[k] - v[k - 1]) * (t[k] - t[k - 1]))
+
+
+def window_mean(t: np.ndarray, v: np.ndarray, window: tuple[float, float]) -> float:
+    """The time mean of the piecewise-linear record (t, v) over ``window`` (the samples need not be even)."""
+    grid = np.linspace(*window, 2001)
+    return float(np.interp(grid, t, v).mean())
+
+
+def wall_pressure_features(t_star: np.ndarray, p_star: np.ndarray) -> dict:
+    """Impact time, plateau mean and the secondary peak (time and value) of a wall-pressure record."""
+    window = (t_star >= SECONDARY_T[0]) & (t_star <= SECONDARY_T[1])
+    peak = int(np.argmax(np.where(window, p_star, -np.inf))) if window.any() else None
+    return {"impact_t": first_crossing(t_star, p_star, IMPACT_LEVEL),
+            "plateau": window_mean(t_star, p_star, PLATEAU_T) if t_star[-1] >= PLATEAU_T[1] else math.nan,
+            "secondary_t": float(t_star[peak]) if peak is not None else math.nan,
+            "secondary_peak": float(p_star[peak]) if peak is not None else math.nan}
+
+
+def wall_pressure_errors(t_star: np.ndarray, p_star: np.ndarray, reference: np.ndarray) -> dict:
+    """The model's record (t*, p* at every output frame) against a measured one (rows of t*, p*): the features
+    of each (the model's after a :func:`running_mean` over ``PRESSURE_SMOOTHING_T``), the impact and secondary-peak
+    time differences [t*] and the plateau's relative error."""
+    smooth = running_mean(t_star, p_star, PRESSURE_SMOOTHING_T)
+    model, ref = wall_pressure_features(t_star, smooth), wall_pressure_features(*reference.T)
+    return {"model": model, "reference": ref, "smoothed": smooth,
+            "impact_dt": model["impact_t"] - ref["impact_t"],
+            "plateau_error": (model["plateau"] - ref["plateau"]) / ref["plateau"],
+            "secondary_dt": model["secondary_t"] - ref["secondary_t"]}

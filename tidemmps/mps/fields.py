@@ -23,9 +23,10 @@ MPSConstants = ti.types.struct(
     gravity=ti.types.vector(2, float),  # [m/s²]
     alpha_c=float,   # artificial compressibility [1/Pa]
     gamma_r=float,   # source relaxation [-]
-    source=ti.i32,   # PPE source: SOURCE_DENSITY, SOURCE_MIXED or SOURCE_HS_ECS (kernels_ppe.py)
+    source=ti.i32,   # PPE source: SOURCE_DENSITY, SOURCE_MIXED, SOURCE_HS_ECS or SOURCE_DAMPED (kernels_ppe.py)
     gamma_m=float,   # weight of the density deviation in the mixed source [-]
     tau_m=float,     # > 0: that weight is Δt/τ_m (at most 1) [s]
+    t_osc=float,     # T [s]: KO96's γ_r = (Δt/T)² when > 0; the damped source's time constant
     coll_dist=float,  # collision distance [m]
     coll_e=float,    # collision restitution [-]
     clip_negative=ti.i32,

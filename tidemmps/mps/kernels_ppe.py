@@ -5,9 +5,13 @@ PPE row i (fluid or wall, not surface), Koshizuka & Oka (1996) with artificial c
 
     Σ_j a w_ij (p_i − p_j) + (α_c ρ/Δt²) p_i = γ_r (ρ/Δt²) (n*_i − n0)/n0,      a = 2d/(λ n0_l)
 
-or, with the mixed source of Tanaka & Masunaga (2010) (docs/physics.md §2.7, n* in place of nᵏ), right-hand
+γ_r fixed or (Δt/T)² (an oscillation time T: the density term ρ (n* − n0)/(n0 T²) is then Δt-independent,
+docs/physics.md §1.4); or, with the mixed source of Tanaka & Masunaga (2010) (docs/physics.md §2.7, n* in place of nᵏ), right-hand
 side (ρ/Δt) [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i], γ fixed or Δt/τ (a relaxation time τ: the density term
 (ρ/(Δt τ)) (n* − n0)/n0 then moves the water by a Δt-independent velocity);
+or, with the critically damped density source (``damped``, docs/physics.md §2.8), right-hand side
+(ρ/Δt) [(1 − q)² (n*_i − n0)/(n0 Δt) − 2q(1 − q) ⟨∇·u*⟩_i], q = exp(−Δt/T): the density error then relaxes as a
+critically damped oscillator of time constant T whatever the step;
 or, with the higher-order source (HS, Khayyer & Gotoh 2009) and its error compensation (ECS, Khayyer & Gotoh
 2011; docs/physics.md §2.2, §2.4), right-hand side (ρ/(n0 Δt)) [D*_i + |εᵏ_i| Dᵏ_i + |Dᵏ_i| εᵏ_i], where
 D = Dn/Dt (``operators.density_rate``, at r*, u* or at the start of the step) and εᵏ = (nᵏ − n0)/n0.
@@ -33,8 +37,8 @@ from tidemmps.mps.operators import (
     weight,
 )
 
-SOURCE_DENSITY, SOURCE_MIXED, SOURCE_HS_ECS = 0, 1, 2
-SOURCES = {"density": SOURCE_DENSITY, "mixed": SOURCE_MIXED, "hs_ecs": SOURCE_HS_ECS}
+SOURCE_DENSITY, SOURCE_MIXED, SOURCE_HS_ECS, SOURCE_DAMPED = 0, 1, 2, 3
+SOURCES = {"density": SOURCE_DENSITY, "mixed": SOURCE_MIXED, "hs_ecs": SOURCE_HS_ECS, "damped": SOURCE_DAMPED}
 
 
 @ti.kernel
@@ -111,13 +115,17 @@ def source(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, dt):
     if c.source == SOURCE_MIXED:
         gamma = c.gamma_m if c.tau_m <= 0.0 else ti.min(1.0, dt / c.tau_m)
         b = c.rho / dt * (gamma * deviation / dt - (1.0 - gamma) * divergence(state, nb, f, c, i))
+    elif c.source == SOURCE_DAMPED:
+        q = ti.exp(-dt / c.t_osc)
+        b = c.rho / dt * ((1.0 - q) ** 2 * deviation / dt - 2.0 * q * (1.0 - q) * divergence(state, nb, f, c, i))
     elif c.source == SOURCE_HS_ECS:
         error = (f.number_density_start[i] - c.n0_n) / c.n0_n
         rate = f.density_rate_start[i]
         compensation = ti.abs(error) * rate + ti.abs(rate) * error
         b = c.rho / (c.n0_n * dt) * (density_rate(state, nb, f, c, i) + compensation)
     else:
-        b = c.gamma_r * c.rho / (dt * dt) * deviation
+        gamma_r = c.gamma_r if c.t_osc <= 0.0 else ti.min(1.0, (dt / c.t_osc) ** 2)
+        b = gamma_r * c.rho / (dt * dt) * deviation
     return b
 
 

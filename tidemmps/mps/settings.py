@@ -20,9 +20,11 @@ class MPSSettings:
     gravity: float
     compressibility: float
     source_relaxation: float
-    source: str              # PPE source: "density" (KO96), "mixed" (Tanaka & Masunaga 2010), "hs_ecs" (Khayyer & Gotoh)
+    source: str              # PPE source: "density" (KO96), "mixed" (Tanaka & Masunaga 2010), "hs_ecs" (Khayyer &
+    # Gotoh) or "damped" (critically damped density relaxation, docs/physics.md §2.8)
     density_weight: float    # γ of the mixed source
     density_relaxation_time: float  # τ: γ = Δt/τ when > 0 [s]
+    density_oscillation_time: float  # T: γ_r = (Δt/T)² when > 0 [s]
     gradient: str            # "ko96" or "cmps"
     gradient_correction: bool
     collision_distance: float

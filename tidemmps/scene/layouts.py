@@ -56,3 +56,53 @@ def _one_probe(scene, kind: str):
         raise SceneError(scene.source_path, "probe", f"validate needs exactly one [[probe]] of kind {kind!r} "
                          f"(found {len(found)})")
     return found[0]
+
+
+@dataclass(frozen=True)
+class WallPressureLayout:
+    """The MARIN dam break's column and sensors: column height H [m], the far wall at x = ``far_wall`` [m], the
+    ``wall_pressure`` probes' names by sensor (P1, P2: those of the scene at the sensors' heights), ρ [kg/m³] and
+    g [m/s²]."""
+
+    column_height: float
+    far_wall: float
+    sensors: dict[str, str]
+    density: float
+    gravity: float
+
+
+def wall_pressure_layout(scene, column_length_over_height: float, tank_length_over_height: float,
+                         sensor_heights: dict[str, float], column_height: float, tolerance: float) -> WallPressureLayout:
+    """The layout of a MARIN-type dam break: one fluid box ``column_length_over_height`` times as long as high at
+    one end of a tank ``tank_length_over_height`` H long (both to within ``tolerance``), and a ``wall_pressure``
+    probe on the far wall at the height of each sensor of ``sensor_heights`` (scaled by H / ``column_height``, to
+    within a spacing); P1 is required. Otherwise a :class:`SceneError` naming the key."""
+    source, l0 = scene.source_path, scene.mps.particle_spacing
+    boxes = [r for r in scene.fluid if r.kind == "box"]
+    if len(scene.fluid) != 1 or not boxes:
+        raise SceneError(source, "fluid", f"validate needs exactly one fluid box, the column "
+                         f"(found {len(scene.fluid)} fluid region(s))")
+    box = boxes[0]
+    H, length = box.z_max - box.z_min, box.x_max - box.x_min
+    if abs(length / H / column_length_over_height - 1) > tolerance:
+        raise SceneError(source, "fluid[0]", f"the MARIN column is {column_length_over_height:g} times as long as "
+                         f"high; this one is {length:g} m long and {H:g} m high")
+    d = scene.domain
+    at_left = abs(box.x_min - d.x_min) <= abs(box.x_max - d.x_max)
+    far_wall = d.x_max if at_left else d.x_min
+    tank = d.x_max - d.x_min
+    if abs(tank / H / tank_length_over_height - 1) > tolerance:
+        raise SceneError(source, "domain.x_max", f"the MARIN tank is {tank_length_over_height:g} H long; this one "
+                         f"is {tank:g} m with H = {H:g} m")
+    sensors = {}
+    for i, p in enumerate(scene.probe):
+        if p.kind != "wall_pressure":
+            continue
+        for sensor, z in sensor_heights.items():
+            if abs(p.x - far_wall) <= l0 and abs(p.z - box.z_min - z * H / column_height) <= l0:
+                sensors.setdefault(sensor, p.name)
+    if "P1" not in sensors:
+        raise SceneError(source, "probe", f"validate needs a [[probe]] of kind 'wall_pressure' on the far wall "
+                         f"(x = {far_wall:g} m) at z = {box.z_min + sensor_heights['P1'] * H / column_height:g} m "
+                         "(sensor P1)")
+    return WallPressureLayout(H, far_wall, sensors, scene.physics.density, scene.physics.gravity)

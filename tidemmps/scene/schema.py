@@ -141,10 +141,12 @@ class MPSConfig(SceneModel):
     source_relaxation: float = Field(
         0.2, gt=0, le=1, description="gamma_r multiplying the number-density source term [-] (0.2: Koshizuka-group teaching code; 1: KO96, noisier)."
     )
-    source: Literal["density", "mixed", "hs_ecs"] = Field(
+    source: Literal["density", "mixed", "hs_ecs", "damped"] = Field(
         "density", description="PPE source: 'density' (KO96 number-density deviation times source_relaxation), "
         "'mixed' (Tanaka & Masunaga 2010: velocity divergence plus density_weight times the deviation) or "
-        "'hs_ecs' (Khayyer & Gotoh: the analytic Dn/Dt of 2009 plus the error-compensating terms of 2011).")
+        "'hs_ecs' (Khayyer & Gotoh: the analytic Dn/Dt of 2009 plus the error-compensating terms of 2011) or "
+        "'damped' (the density error relaxes as a critically damped oscillator of time constant "
+        "density_oscillation_time, whatever the step; docs/physics.md §2.8).")
     density_weight: float = Field(
         0.01, gt=0, le=1, description="gamma [-] of the mixed source: weight of the number-density deviation "
         "against the velocity divergence (Tanaka & Masunaga 2010 use 0.01-0.05).")
@@ -152,6 +154,11 @@ class MPSConfig(SceneModel):
         0.0, ge=0, description="tau [s] of the mixed source: above 0 its density weight is gamma = dt/tau at "
         "every step (at most 1), so that a density error relaxes over tau of simulated time whatever the step; "
         "0: the fixed density_weight (docs/physics.md §2.7).")
+    density_oscillation_time: float = Field(
+        0.0, ge=0, description="T [s]. With source = 'density' and T > 0 the relaxation is gamma_r = (dt/T)^2 at "
+        "every step (at most 1), so that the density error rings at the angular frequency 1/T whatever the step; "
+        "0: the fixed source_relaxation (docs/physics.md §1.4). With source = 'damped' (required > 0): the time "
+        "constant of the critically damped density relaxation (§2.8).")
     gradient: Literal["ko96", "cmps"] = Field(
         "ko96", description="Pressure gradient: 'ko96' (KO98 p-hat form) or 'cmps' (Khayyer & Gotoh 2008; see docs/validation/mps.md)."
     )
@@ -166,6 +173,12 @@ class MPSConfig(SceneModel):
     )
     clip_negative_pressure: bool = Field(True, description="Set negative pressures to zero after each solve.")
     reorder_interval: int = Field(20, ge=1, description="Steps between reordering particles by cell [-].")
+
+    @model_validator(mode="after")
+    def _damped_source_has_a_time(self) -> MPSConfig:
+        if self.source == "damped" and self.density_oscillation_time <= 0:
+            raise SceneValueError("mps.density_oscillation_time", "source = 'damped' needs its time constant T > 0 [s]")
+        return self
 
 
 class OutputConfig(SceneModel):

@@ -6,7 +6,10 @@
    first, cold-started pressure solves are outside the timed region).
 2. The same assembled PPE (the finest resolution, after the warm-up) solved to the same relative tolerance from
    p = 0 by the in-kernel CG, by ``scipy.sparse.linalg.cg`` with the same Jacobi preconditioner
-   (``OPENBLAS_NUM_THREADS=1``), and by a direct sparse LU (``scipy.sparse.linalg.spsolve``); best of 3.
+   (``OPENBLAS_NUM_THREADS=1``), by a direct sparse LU (``scipy.sparse.linalg.spsolve``) and, when pyamg is
+   installed (``pip install -e ".[bench]"``), by scipy's CG preconditioned with one V-cycle of pyamg's smoothed
+   aggregation and of its Ruge–Stüben AMG, the hierarchy built anew for the matrix (as every step would have to:
+   the particle graph changes) and its setup counted in ``time_s`` (also alone in ``setup_s``); best of 3.
 """
 
 from __future__ import annotations
@@ -93,13 +96,41 @@ def bench_pressure_solvers(sim) -> list[dict]:
     t_lu, p_lu = _best(lambda: linalg.spsolve(A.tocsc(), b), repeats=1 if A.shape[0] > 30000 else REPEATS)
     scale = np.linalg.norm(p_lu)
 
-    def row(name, t, p, iterations):
+    def row(name, t, p, iterations, setup=0.0):
         return {"solver": name, "rows": int(A.shape[0]), "nonzeros": int(A.nnz), "tolerance": tol,
-                "iterations": iterations, "time_s": t, "time_ratio_vs_taichi_cg": t / t_ti,
+                "iterations": iterations, "time_s": t, "setup_s": setup, "time_ratio_vs_taichi_cg": t / t_ti,
                 "error_vs_direct_rel": float(np.linalg.norm(p - p_lu) / scale)}
 
-    return [row("taichi_cg", t_ti, p_ti, result.iterations), row("scipy_cg", t_sp, p_sp, len(counter)),
+    rows = [row("taichi_cg", t_ti, p_ti, result.iterations), row("scipy_cg", t_sp, p_sp, len(counter)),
             row("scipy_spsolve", t_lu, p_lu, 0), row("taichi_cg_ssor", t_ssor, p_ssor, result_ssor.iterations)]
+    return rows + [row(*amg) for amg in _pyamg_solves(A, b, tol)]
+
+
+def _pyamg_solves(A, b, tol: float) -> list[tuple]:
+    """(name, time with setup, solution, iterations, setup time) of scipy's CG with a pyamg V-cycle as the
+    preconditioner, for smoothed aggregation and Ruge–Stüben; none without pyamg."""
+    try:
+        import pyamg
+    except ImportError:
+        print("pyamg is not installed (pip install -e \".[bench]\"): no AMG rows", flush=True)
+        return []
+    from scipy.sparse import linalg
+
+    out = []
+    for name, build in (("pyamg_sa_cg", lambda: pyamg.smoothed_aggregation_solver(A, symmetry="symmetric")),
+                        ("pyamg_rs_cg", lambda: pyamg.ruge_stuben_solver(A))):
+        setup, hierarchy = _best(build)
+        counter = []
+
+        def solve():
+            counter.clear()
+            x, _ = linalg.cg(A, b, rtol=tol, maxiter=1000, M=hierarchy.aspreconditioner(cycle="V"),
+                             callback=lambda xk: counter.append(1))
+            return x
+
+        t, x = _best(solve)
+        out.append((name, setup + t, x, len(counter), setup))
+    return out
 
 
 def scaling_exponent(rows: list[dict]) -> float:

@@ -14,11 +14,12 @@ from tidemmps.diagnostics.probes.column_height import ColumnHeightProbe
 from tidemmps.diagnostics.probes.front import FrontProbe
 from tidemmps.diagnostics.probes.pressure import PressureProbe
 from tidemmps.diagnostics.probes.velocity import VelocityProbe
+from tidemmps.diagnostics.probes.wall_pressure import WallPressureProbe
 from tidemmps.diagnostics.probes.water_level import WaterLevelProbe
 
 # The registered probe kinds, in the order the scene reference lists them.
-PROBE_TYPES: tuple[type[Probe], ...] = (PressureProbe, VelocityProbe, WaterLevelProbe, FrontProbe, ColumnHeightProbe,
-                                        BlockPoseProbe, BlockMotionProbe, BlockPickupProbe)
+PROBE_TYPES: tuple[type[Probe], ...] = (PressureProbe, WallPressureProbe, VelocityProbe, WaterLevelProbe, FrontProbe,
+                                        ColumnHeightProbe, BlockPoseProbe, BlockMotionProbe, BlockPickupProbe)
 PROBES_BY_KIND: dict[str, type[Probe]] = {probe.kind: probe for probe in PROBE_TYPES}
 
 

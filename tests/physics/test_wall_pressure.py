@@ -1,0 +1,54 @@
+"""The MARIN dam break (scenes/marin_dam_break.toml, H = 0.6 m, l0 = H/30) against the pressure Buchner (2002)
+measured at sensor P1 on the far wall, through ``tidemmps run`` and ``tidemmps validate`` (issue 15): impact time
+within 0.05 t*, the plateau 3.3 < t* < 4.6 within 10 %, the secondary peak's time within 0.1 t*.
+
+The shipped KO96 source (γ_r = 0.2) meets none of the three (docs/validation/mps.md, "Wall pressure"): the
+impact builds up too slowly and the plateau is 36 % low, so those assertions are strict xfails carrying the
+numbers; the run itself, the record and the command's outputs are asserted.
+"""
+
+import json
+
+import pytest
+
+from tests.unit.test_cli_and_recordings import tidemmps
+
+pytestmark = pytest.mark.slow  # the full 1.83 s run (about 25 s)
+
+
+@pytest.fixture(scope="module")
+def validated(tmp_path_factory, scene_path):
+    out = tmp_path_factory.mktemp("marin")
+    run = tidemmps("run", scene_path("marin_dam_break"), "--out", out, "--quiet", "--threads", "2",
+                   "--set", "output.rerun=false")
+    assert run.returncode == 0, run.stderr
+    result = tidemmps("validate", out)
+    assert result.returncode == 0, result.stderr
+    return out, result, json.loads((out / "validation" / "summary.json").read_text())
+
+
+def test_the_run_keeps_its_water_and_validate_writes_its_files(validated):
+    out, result, summary = validated
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "completed"
+    for name in ("points.csv", "marin_pressure.png", "summary.json"):
+        assert (out / "validation" / name).stat().st_size > 0, name
+    assert set(summary["sensors"]) == {"P1", "P2"}
+    assert "impact (p* = 0.1)" in result.stdout and "secondary peak" in result.stdout
+    # the water reaches the wall: P1 rises from 0 to a plateau and falls back
+    assert 0.2 < summary["model"]["plateau"] < 1.0 and summary["model"]["secondary_peak"] > summary["model"]["plateau"]
+
+
+@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the impact at P1 comes 0.19 t* late (l0 = H/30)")
+def test_impact_time(validated):
+    assert abs(validated[2]["impact_dt"]) <= 0.05
+
+
+@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the P1 plateau is 36 % low (l0 = H/30)")
+def test_plateau(validated):
+    assert abs(validated[2]["plateau_error"]) <= 0.10
+
+
+@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the secondary peak comes 0.41 t* late (l0 = H/30)")
+def test_secondary_peak_time(validated):
+    assert abs(validated[2]["secondary_dt"]) <= 0.1
