@@ -104,7 +104,7 @@ def test_check_warns_of_a_time_step_too_long_for_the_spacing():
     """dt sqrt(g H)/l0 = 1e-3 * sqrt(9.81 * 0.2) / 0.0025 = 0.56: the still tank went unstable there."""
     result = tidemmps("check", TANK, "--set", "mps.particle_spacing=0.0025", "--set", "time.dt=1e-3")
     assert result.returncode == 0, result.stderr
-    assert "gravity-wave number dt_max sqrt(g H)/l0 = 0.56  WARNING" in result.stdout
+    assert "WARNING: gravity-wave number dt_max sqrt(g H)/l0 = 0.56 is above 0.3" in result.stdout
 
 
 @pytest.mark.parametrize("text, key", [

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from tidemmps.mps.stability import GRAVITY_WAVE_LIMIT
+from tidemmps.mps.stability import stability_warnings
 from tidemmps.scene import load_scene, scene_path
 from tidemmps.scene.describe import describe
 
@@ -37,15 +37,14 @@ def print_fluid(info: dict) -> None:
     print(f"  dt_max = {info['dt_max_s']:.3g} s; at the free-fall speed {info['reference_speed_m_s']:.3g} m/s: "
           f"dt = {info['dt_at_reference_speed_s']:.3g} s, Courant {info['courant_at_dt']:.3g} "
           f"(at dt_max {info['courant_at_dt_max']:.3g}), viscous number {info['viscous_number_at_dt']:.3g}")
-    wave = info["gravity_wave_number_at_dt_max"]
-    warning = (f"  WARNING: above {GRAVITY_WAVE_LIMIT}; runs went unstable from 0.56 on, lower time.dt "
-               "(docs/validation/mps.md)")
-    print(f"  gravity-wave number dt_max sqrt(g H)/l0 = {wave:.3g}" + (warning if wave > GRAVITY_WAVE_LIMIT else ""))
+    print(f"  gravity-wave number dt_max sqrt(g H)/l0 = {info['gravity_wave_number_at_dt_max']:.3g}")
     solver = info["pressure_solver"]
     if solver == "cg":
         solver += f" ({info['preconditioner']} preconditioner)"
     print(f"  pressure solver {solver}, tolerance {info['solver_tolerance']:g}; {info['source']} source; "
           f"gradient {info['gradient']}" + (" with the correction matrix" if info["gradient_correction"] else ""))
+    for warning in stability_warnings(info):
+        print(f"  WARNING: {warning}")
 
 
 def print_interface(i: dict) -> None:

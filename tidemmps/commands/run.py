@@ -16,10 +16,12 @@ import numpy as np
 from tidemmps import runtime
 from tidemmps.diagnostics.probes.block_pickup import format_results
 from tidemmps.errors import SceneError, SimulationError
+from tidemmps.mps.stability import stability_warnings
 from tidemmps.recorders import HDF5_FILE_NAME, RERUN_FILE_NAME, open_recorders
 from tidemmps.recorders.hdf5 import write_table
 from tidemmps.scene import load_scene, scene_path, write_resolved
 from tidemmps.scene.build import build_simulation
+from tidemmps.scene.describe import describe
 from tidemmps.scene.geometry import particle_set
 from tidemmps.scene.run_info import run_info
 from tidemmps.scene.settings import run_settings
@@ -165,6 +167,9 @@ def water_balance(simulation, scene) -> dict:
 
 def command(args) -> int:
     scene = load_scene(scene_path(args.scene), args.overrides)
+    info = describe(scene)
+    for warning in stability_warnings(info) if info["fluid"] else []:
+        print(f"warning: {warning}", flush=True)
     summary = run_scene(scene, args.out, live=args.live, progress=not args.quiet, arch=args.arch,
                         precision=args.precision, threads=args.threads, overwrite=args.overwrite)
     for rows in summary.get("block_pickup", {}).values():

@@ -9,7 +9,8 @@ workspace of named vectors, allocated once for the system's size:
 - :func:`cg_ssor` — CG preconditioned by symmetric successive over-relaxation, one serial launch;
 - :func:`cg_start` / :func:`cg_iterate` — Jacobi-preconditioned CG as one launch of parallel loops per iteration
   (the GPU path);
-- :func:`jacobi_sweep` — one damped Jacobi sweep; :func:`residual_norms`.
+- :func:`jacobi_sweep` — one damped Jacobi sweep; :func:`residual_norms`, and :func:`true_residual_norms` in
+  f64 whatever the storage precision.
 
 Each solve kernel stops when ‖r‖² ≤ tolerance² ‖b‖² and returns (iterations, ‖r‖², ‖b‖²) or the norms it ends
 with; the host side (``pressure_solvers.py``) turns a miss into an error.
@@ -110,6 +111,21 @@ def residual_norms(A: ti.template(), x: ti.template()) -> ti.types.vector(2, flo
         r = A.rhs[i] - row_product(A, x, i)
         rr += r * r
         bb += A.rhs[i] * A.rhs[i]
+    return ti.Vector([rr, bb])
+
+
+@ti.kernel
+def true_residual_norms(A: ti.template(), x: ti.template()) -> ti.types.vector(2, ti.f64):
+    """(‖b − A x‖², ‖b‖²) accumulated in f64 from whatever precision the system is stored in: in f32 the CG's
+    recursive residual drifts below the true one (at L/160 it reported 8.7e-7 when the true residual was 2.0e-5)."""
+    rr = ti.f64(0.0)
+    bb = ti.f64(0.0)
+    for i in range(A.rows[None]):
+        r = ti.cast(A.rhs[i], ti.f64) - ti.cast(A.diag[i], ti.f64) * ti.cast(x[i], ti.f64)
+        for k in range(A.row_start[i], A.row_start[i + 1]):
+            r -= ti.cast(A.val[k], ti.f64) * ti.cast(x[A.col[k]], ti.f64)
+        rr += r * r
+        bb += ti.cast(A.rhs[i], ti.f64) ** 2
     return ti.Vector([rr, bb])
 
 

@@ -11,11 +11,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from tidemmps import runtime
 from tidemmps.errors import SimulationError
 from tidemmps.mps import krylov as K
 
 PRECONDITIONERS = ("jacobi", "ssor")
+F32_RESTARTS = 3  # restarts of an f32 solve whose true (f64) residual missed the tolerance
 
 
 class PressureSolverError(SimulationError):
@@ -57,6 +60,29 @@ class _Solver:
         if not math.isfinite(rr) or rr > self.tolerance**2 * bb:
             raise _not_converged(self.name, iterations, math.sqrt(rr / bb), self.tolerance)
         return SolveResult(iterations, math.sqrt(rr / bb))
+
+    def checked(self, system: K.SparseSystem, x, result: SolveResult) -> SolveResult:
+        """``result``, after the true residual is checked in f64 when the fields are f32: a converged f32 CG can
+        report a residual 20 times below its true one. A miss restarts the solver from its answer (up to
+        ``F32_RESTARTS`` times, while it still iterates); :class:`PressureSolverError` if the f32 solve cannot reach
+        the tolerance."""
+        if runtime.real_dtype() is not np.float32 or result.iterations == 0:
+            return result
+        iterations = result.iterations
+        for _ in range(F32_RESTARTS + 1):
+            rr, bb = (float(v) for v in K.true_residual_norms(system, x))
+            true = math.sqrt(rr / bb) if bb > 0 else 0.0
+            if true <= self.tolerance:
+                return SolveResult(iterations, true)
+            again = self.solve(system, x)
+            if again.iterations == 0:
+                break
+            iterations += again.iterations
+        raise PressureSolverError(
+            f"pressure solver ({self.name}) in f32: the true relative residual is {true:.3g} (computed in f64, after "
+            f"{iterations} iterations; the solver's own recurrence said {result.residual:.3g}) against "
+            f"mps.solver_tolerance {self.tolerance:g}; run in f64 (--precision f64) or loosen mps.solver_tolerance "
+            f"to {10 ** math.ceil(math.log10(true)):g}")
 
 
 class ConjugateGradient(_Solver):

@@ -6,3 +6,23 @@
 GRAVITY_WAVE_LIMIT = 0.3
 TIME_STEP_ADVICE = (f"lower time.dt (keep the gravity-wave number dt sqrt(g H)/l0 below {GRAVITY_WAVE_LIMIT}, "
                     "see tidemmps check) or time.courant")
+
+# ‖r‖/‖b‖ above which the pressure is left visibly unsolved: the still tank's bottom-pressure noise (temporal
+# standard deviation over ρ g d, 1 s) was 0.030 at 1e-3, 0.059 at 1e-2, 0.21 at 0.1 and 1.09 at 0.5, against 0.022
+# at the default 1e-6 (docs/validation/stability_map.md). ``check`` and ``run`` warn above it.
+SOLVER_TOLERANCE_LIMIT = 1e-2
+
+
+def stability_warnings(info: dict) -> list[str]:
+    """One line per setting of a scene's water (``describe(scene)``) past where runs were measured to fail."""
+    out = []
+    wave = info["gravity_wave_number_at_dt_max"]
+    if wave > GRAVITY_WAVE_LIMIT:
+        out.append(f"gravity-wave number dt_max sqrt(g H)/l0 = {wave:.3g} is above {GRAVITY_WAVE_LIMIT}: runs went "
+                   "unstable from 0.56 on; lower time.dt (docs/validation/stability_map.md)")
+    tolerance = info["solver_tolerance"]
+    if tolerance > SOLVER_TOLERANCE_LIMIT:
+        out.append(f"mps.solver_tolerance = {tolerance:g} is above {SOLVER_TOLERANCE_LIMIT:g}: the pressure is left "
+                   "unsolved (the still tank's pressure noise was 0.21 rho g d at 0.1, 0.022 at 1e-6); tighten "
+                   "mps.solver_tolerance (docs/validation/stability_map.md)")
+    return out

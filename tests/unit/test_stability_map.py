@@ -1,0 +1,63 @@
+"""The stability map (docs/validation/stability_map.md, issue 15): each method pushed past where it fails, through
+the command line as a user meets it. Every failure must end in one line naming the key to change (exit 3 during a
+run, with run.json and run.h5 readable; exit 2 or a warning before it), never a silent wrong answer."""
+
+import json
+
+import pytest
+
+from tests.conftest import REPO
+from tests.unit.test_cli_and_recordings import TANK, tidemmps
+from tidemmps.recorders import RunFile
+
+DAM_BREAK = REPO / "scenes" / "dam_break.toml"
+
+
+def failed_run(out, scene, *overrides, precision="f64"):
+    """Run a scene that must fail during the run: exit 3, one stderr line; returns it, after checking that
+    run.json says so and run.h5 opens with the frames it wrote."""
+    sets = [a for o in ("output.rerun=false", *overrides) for a in ("--set", o)]
+    result = tidemmps("run", scene, "--out", out, "--quiet", "--threads", "2", "--precision", precision, *sets)
+    assert result.returncode == 3, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert json.loads((out / "run.json").read_text())["status"].startswith("failed:")
+    with RunFile(out) as run:
+        assert run.status.startswith("failed:") and run.time.shape[0] >= 1
+    return lines[0], result.stdout
+
+
+def test_a_time_step_past_the_gravity_wave_limit_is_warned_of_and_stops_the_run(tmp_path):
+    """dt sqrt(g H)/l0 = 0.84 (the still tank at 3 ms): check and run warn; the water then jumps out of the tank."""
+    message, stdout = failed_run(tmp_path / "run", TANK, "time.dt=0.003")
+    assert "warning: gravity-wave number dt_max sqrt(g H)/l0 = 0.84 is above 0.3" in stdout
+    assert "left the domain" in message and "time.dt" in message
+
+
+def test_a_courant_number_of_one_stops_the_run_naming_the_step_keys(tmp_path):
+    message, _ = failed_run(tmp_path / "run", DAM_BREAK, "time.dt=0.002", "time.courant=1.0")
+    assert "left the domain" in message and "time.courant" in message and "time.dt" in message
+
+
+def test_jacobi_that_cannot_converge_within_its_cap_names_the_keys(tmp_path):
+    message, _ = failed_run(tmp_path / "run", DAM_BREAK, 'mps.pressure_solver="jacobi"',
+                            "mps.solver_max_iterations=300", "time.stop=0.01")
+    assert "did not converge" in message and "mps.solver_max_iterations" in message
+    assert 'mps.pressure_solver="cg"' in message
+
+
+def test_an_f32_solve_is_checked_in_f64_and_a_tolerance_it_cannot_reach_stops_the_run(tmp_path):
+    """In f32 the CG's recurrence reaches a tolerance its true residual does not (at L/160: 8.7e-7 said, 2.0e-5
+    true); the f64 check restarts it and, where f32 cannot get there, stops naming the precision and the key."""
+    message, _ = failed_run(tmp_path / "run", DAM_BREAK, "mps.solver_tolerance=1e-7", "time.stop=0.005",
+                            precision="f32")
+    assert "in f32: the true relative residual" in message and "--precision f64" in message
+    assert "mps.solver_tolerance" in message
+
+
+@pytest.mark.parametrize("command", ["check", "run"])
+def test_a_tolerance_too_loose_to_solve_the_pressure_is_warned_of(tmp_path, command):
+    extra = ["--out", tmp_path / "run", "--quiet", "--set", "time.stop=0.01", "--set", "output.rerun=false"]
+    result = tidemmps(command, TANK, "--set", "mps.solver_tolerance=0.1", *(extra if command == "run" else []))
+    assert result.returncode == 0, result.stderr
+    assert "mps.solver_tolerance = 0.1 is above 0.01: the pressure is left unsolved" in result.stdout
