@@ -5,6 +5,7 @@ A test body compares against one of these names, never against a bare number.
 
 # --- round-off ------------------------------------------------------------------------------------------
 LATTICE_EXACT_REL = 1e-10  # operators on a perfect lattice are exact up to round-off (f64, sums of ~30 terms)
+STORED_WEIGHT_REL = 1e-6  # the PPE matrix on a perfect lattice: exact up to its f32-stored weights (2^-24 each, ~30)
 HOST_KERNEL_REL = 1e-12  # a Taichi kernel and a NumPy re-evaluation of the same sum differ only by summation order
 POSITION_ON_LATTICE_ABS = 1e-9  # [spacings] lattice sites are origin + (i + 1/2) l0, rounded once in f64
 NEIGHBOR_RADIUS_TIE_REL = 1e-12  # a pair this close to the list radius may fall either side of |d| < r in f64

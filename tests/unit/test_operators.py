@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import build_scene, load_named_scene
 from scipy.spatial import cKDTree
-from tolerances import HOST_KERNEL_REL, LATTICE_EXACT_REL, PHYSICS_TABLE_ABS
+from tolerances import HOST_KERNEL_REL, LATTICE_EXACT_REL, PHYSICS_TABLE_ABS, STORED_WEIGHT_REL
 
 from tidemmps.contract.kinds import DUMMY, FLUID
 from tidemmps.mps import kernels_explicit as E
@@ -183,7 +183,7 @@ def test_full_rows_have_the_lattice_diagonal(ko96_box):
     b = ko96_box
     rows = full_laplacian_rows(b)
     diag = b.A.diagonal()[rows]
-    np.testing.assert_allclose(diag, 4.0 / b.solver.const_l.lam, rtol=LATTICE_EXACT_REL, atol=0)
+    np.testing.assert_allclose(diag, 4.0 / b.solver.const_l.lam, rtol=STORED_WEIGHT_REL, atol=0)
 
 
 @pytest.mark.parametrize(
@@ -196,7 +196,8 @@ def test_full_rows_have_the_lattice_diagonal(ko96_box):
     ids=["x2+2z2+xz", "x2-z2", "linear"],
 )
 def test_laplacian_of_a_quadratic_is_exact_in_the_interior(ko96_box, field, laplacian):
-    """A is −⟨∇²⟩ on unknown rows (α_c = 0): (A p)_i = −∇²p exactly on the lattice for quadratic p."""
+    """A is −⟨∇²⟩ on unknown rows (α_c = 0): (A p)_i = −∇²p exactly on the lattice for quadratic p, up to the
+    round-off of the f32-stored weights."""
     b = ko96_box
     rows = full_laplacian_rows(b)
     p = field(b.x[:, 0], b.x[:, 1])
@@ -204,7 +205,7 @@ def test_laplacian_of_a_quadratic_is_exact_in_the_interior(ko96_box, field, lapl
     scale = (abs(b.A) @ np.abs(p))[rows]  # size of the terms that cancel: round-off is relative to this
     error = np.abs(got + laplacian)
     worst = np.argmax(error / scale)
-    assert np.all(error <= LATTICE_EXACT_REL * scale), (
+    assert np.all(error <= STORED_WEIGHT_REL * scale), (
         f"row {rows[worst]} at {b.x[rows[worst]]}: (A p) = {got[worst]:.12g}, expected {-laplacian:g}")
 
 

@@ -50,4 +50,8 @@ class MPSFields:
         self.dv = ti.Vector.field(2, float, count)          # velocity increment [m/s]
         self.p_min = ti.field(float, count)                 # p̂_i [Pa]
         self.x_build = ti.Vector.field(2, float, count)     # positions at the last neighbour build [m]
-        self.system = SparseSystem(count, row_capacity, rows)  # A p = b: diag [1/m²], rhs [Pa/m²], entries [1/m²]
+        # the off-diagonal weights in f32 (docs/validation/mps.md, "Issue 15, second pass"): rounding a kernel weight
+        # to 7 digits perturbs the Laplacian 10^4 times less than the solver's tolerance, and at L/80 the step is
+        # 9 % faster; the diagonal (the sum of the stored weights), the right-hand side and every vector stay in the
+        # run's precision
+        self.system = SparseSystem(count, row_capacity, rows, value_dtype=ti.f32)  # A p = b: diag [1/m²], rhs [Pa/m²], entries [1/m²]

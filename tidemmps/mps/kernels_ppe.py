@@ -66,13 +66,20 @@ def remember_start_density(state: ti.template(), nb: ti.template(), f: ti.templa
 
 
 @ti.func
+def _stored(f: ti.template(), value):
+    """``value`` as the matrix stores it (its off-diagonal values are f32, ``fields.py``), back in the run's float:
+    the diagonal sums the stored weights, so that every row still sums exactly to its compressibility term."""
+    return ti.cast(ti.cast(value, f.system.val.dtype), float)
+
+
+@ti.func
 def _visit_row_diagonal(state: ti.template(), f: ti.template(), c, i, j, acc):
     """acc = (diagonal, count of unknown neighbours): every non-dummy neighbour within re_l adds a w to the diagonal;
     the unknown ones (up to the row capacity) become entries."""
     if state.kind[j] != DUMMY:
         w = weight((state.x[j] - state.x[i]).norm(), c.re_l)
         if w > 0.0:
-            acc[0] += c.lap_coef * w
+            acc[0] += _stored(f, c.lap_coef * w)
             if f.flag[j] == UNKNOWN and acc[1] < f.system.row_capacity:
                 acc[1] += 1.0
     return acc
@@ -86,7 +93,7 @@ def _row_entry(state: ti.template(), f: ti.template(), c, i, j, m, upper: ti.tem
         w = weight((state.x[j] - state.x[i]).norm(), c.re_l)
         if w > 0.0:
             A.col[m] = j
-            A.val[m] = -c.lap_coef * w
+            A.val[m] = ti.cast(-c.lap_coef * w, A.val.dtype)
             m += 1
             if ti.static(upper):
                 ti.atomic_max(A.bandwidth[None], j - i)

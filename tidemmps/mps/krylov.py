@@ -6,7 +6,8 @@ workspace of named vectors, allocated once for the system's size:
 
 - :func:`cg_pipelined` — Jacobi-preconditioned CG in the recurrences of Chronopoulos & Gear (1989), the whole solve
   in one serial launch, one fused pass over the matrix per iteration (the CPU path);
-- :func:`cg_ssor` — CG preconditioned by symmetric successive over-relaxation, one serial launch;
+- :func:`cg_ssor` — CG preconditioned by symmetric successive over-relaxation in Eisenstat's form (one
+  read of the matrix per iteration), one serial launch;
 - :func:`cg_start` / :func:`cg_iterate` — Jacobi-preconditioned CG as one launch of parallel loops per iteration
   (the GPU path);
 - :func:`jacobi_sweep` — one damped Jacobi sweep; :func:`residual_norms`, and :func:`true_residual_norms` in
@@ -25,12 +26,13 @@ from tidemmps import runtime
 class SparseSystem:
     """A x = b on ``rows[None]`` ≤ ``count`` rows, at most ``row_capacity`` off-diagonal entries per row.
 
-    ``diag`` [count], ``rhs`` [count]; row i's off-diagonal entries are ``col``/``val[row_start[i]:row_start[i+1]]``,
+    ``diag`` [count], ``rhs`` [count]; row i's off-diagonal entries are ``col``/``val[row_start[i]:row_start[i+1]]``
+    (``val`` in ``value_dtype``, the runtime's float by default; products promote to the vectors' precision),
     those with j > i first, up to ``upper_end[i]``; ``row_count`` [count] entries per row (assembly scratch);
     ``bandwidth`` = max (j − i) over the entries.
     """
 
-    def __init__(self, count: int, row_capacity: int, rows=None):
+    def __init__(self, count: int, row_capacity: int, rows=None, value_dtype=None):
         self.count, self.row_capacity = count, row_capacity
         # the rows in use, a 0-d i32 field (shared with whoever owns the unknowns; its own, all rows, by default)
         self.rows = rows if rows is not None else ti.field(ti.i32, ())
@@ -43,7 +45,7 @@ class SparseSystem:
         self.upper_end = ti.field(ti.i32, count)
         self.bandwidth = ti.field(ti.i32, ())
         self.col = ti.field(ti.i32, count * row_capacity)
-        self.val = ti.field(float, count * row_capacity)
+        self.val = ti.field(value_dtype or float, count * row_capacity)
 
     def to_scipy(self):
         """(A as a scipy CSR matrix, b) on the host."""
@@ -71,10 +73,10 @@ class PipelinedWork:
 
 @ti.data_oriented
 class SSORWork:
-    """r the residual, z = M⁻¹ r, p the search direction, q = A p, y the forward sweep, scatter the product's buffer."""
+    """rhat = W⁻¹ r, phat = Wᵀ p, t = W⁻ᵀ phat (= p), s the forward solve, qhat = W⁻¹ A p (W = D/ω + L)."""
 
     def __init__(self, count: int):
-        _vectors(self, count, "r z p q y scatter")
+        _vectors(self, count, "rhat phat t s qhat")
 
 
 @ti.data_oriented
@@ -298,103 +300,100 @@ def cg_pipelined(A: ti.template(), w: ti.template(), x: ti.template(), tolerance
 
 
 @ti.func
-def ssor_forward_row(A: ti.template(), w: ti.template(), i, r, omega):
-    """Row i of the forward sweep (D/ω + L) y = r: y_i from r_i and the y_j (j < i) already in ``w.y``."""
-    y = r
-    for e in range(A.upper_end[i], A.row_start[i + 1]):
-        y -= A.val[e] * w.y[A.col[e]]
-    w.y[i] = y * omega / A.diag[i]
-
-
-@ti.func
-def ssor_backward_row(A: ti.template(), w: ti.template(), i, omega):
-    """Row i of the backward sweep (D/ω + U) z = (D/ω) y: z_i from y_i and the z_j (j > i) in ``w.z``; returns z_i."""
-    z = w.y[i] * A.diag[i] / omega
-    for e in range(A.row_start[i], A.upper_end[i]):
-        z -= A.val[e] * w.z[A.col[e]]
-    z *= omega / A.diag[i]
-    w.z[i] = z
-    return z
-
-
-@ti.func
-def ssor_backward_sweep(A: ti.template(), w: ti.template(), omega):
-    """z = M⁻¹ r from the forward sweep's y, rows in descending order; returns r·z."""
-    rz = 0.0
+def _eisenstat_backward(A: ti.template(), w: ti.template(), beta, omega):
+    """phat = (D/ω) rhat + β phat and the backward solve (D/ω + U) t = phat, rows in descending order."""
     ti.loop_config(serialize=True)
-    for t in range(A.rows[None]):
-        i = A.rows[None] - 1 - t
-        rz += w.r[i] * ssor_backward_row(A, w, i, omega)
-    return rz
+    for k in range(A.rows[None]):
+        i = A.rows[None] - 1 - k
+        d = A.diag[i] / omega
+        phat = d * w.rhat[i] + beta * w.phat[i]
+        w.phat[i] = phat
+        t = phat
+        for e in range(A.row_start[i], A.upper_end[i]):
+            t -= A.val[e] * w.t[A.col[e]]
+        w.t[i] = t / d
 
 
 @ti.func
-def _ssor_direction(A: ti.template(), w: ti.template(), i, beta):
-    """Row i of q = A z + β q (A z from the upper entries, the lower part arrived from the rows before by the
-    symmetric scatter) and p = z + β p; returns p_i q_i."""
-    z = w.z[i]
-    q = w.scatter[i] + A.diag[i] * z
-    w.scatter[i] = 0.0
-    for e in range(A.row_start[i], A.upper_end[i]):
-        j = A.col[e]
-        a = A.val[e]
-        q += a * w.z[j]
-        w.scatter[j] += a * z
-    p = z + beta * w.p[i]
-    q += beta * w.q[i]
-    w.p[i] = p
-    w.q[i] = q
-    return p * q
+def _eisenstat_forward(A: ti.template(), w: ti.template(), omega) -> ti.types.vector(2, float):
+    """The forward solve (D/ω + L) s = phat − (2/ω − 1) D t, qhat = t + s (= W⁻¹ A W⁻ᵀ phat, Eisenstat's trick),
+    and from the same lower entries the residual in the original variables, r = (D/ω + L) rhat; returns
+    (phat·qhat, r·r)."""
+    pq = 0.0
+    rr = 0.0
+    ti.loop_config(serialize=True)
+    for i in range(A.rows[None]):
+        d = A.diag[i] / omega
+        t = w.t[i]
+        s = w.phat[i] - (2.0 / omega - 1.0) * A.diag[i] * t
+        r = d * w.rhat[i]
+        for e in range(A.upper_end[i], A.row_start[i + 1]):
+            j = A.col[e]
+            a = A.val[e]
+            s -= a * w.s[j]
+            r += a * w.rhat[j]
+        s /= d
+        w.s[i] = s
+        q = t + s
+        w.qhat[i] = q
+        pq += w.phat[i] * q
+        rr += r * r
+    return ti.Vector([pq, rr])
 
 
 @ti.kernel
-def cg_ssor(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: float, max_iterations: ti.i32,
-            omega: float) -> ti.types.vector(3, float):
-    """CG preconditioned by symmetric successive over-relaxation (SSOR, relaxation ω), in one serial launch.
+def cg_ssor(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: float,
+                      max_iterations: ti.i32, omega: float) -> ti.types.vector(3, float):
+    """CG preconditioned by symmetric successive over-relaxation (SSOR, relaxation ω), M = W (D/ω)⁻¹ Wᵀ with
+    W = D/ω + L (L, U = Lᵀ the strict lower and upper parts of A; the usual factor ω/(2 − ω) scales M and changes no
+    iterate), in Eisenstat's (1981) form and one serial launch: one read of the matrix per iteration, where the
+    plain form reads it one and a half times (a product and two triangular sweeps); at L/80 SSOR needs ~3.4 times
+    fewer iterations than Jacobi (ω = 1.6).
 
-    M = (D/ω + L)(D/ω)⁻¹(D/ω + U), L and U the strict lower and upper parts of A (the usual factor ω/(2 − ω)
-    scales M and changes no CG iterate, so it is left out; the matrix is symmetric, U = Lᵀ). Three passes per
-    iteration: (1) q = A z + β q (= A p, the recurrence of the product; A z from the upper entries, gathering
-    for j > i and scattering into row j's buffer, as in ``cg_pipelined``) and p = z + β p, with p·q;
-    (2) x += α p, r −= α q with r·r, fused with the forward sweep (D/ω + L) y = r, which at row i needs r_i and
-    the y_j (j < i) computed before it; (3) the backward sweep (D/ω + U) z = (D/ω) y, rows in descending order,
-    with r·z. Each iteration reads the matrix one and a half times (the pipelined pass: half), but at L/80
-    SSOR needs ~3.4 times fewer iterations (ω = 1.6). Returns (iterations, ‖r‖², ‖b‖²).
+    CG runs on W⁻¹ A W⁻ᵀ in the variables rhat = W⁻¹ r and phat = Wᵀ p. Since A = W + Wᵀ − (2/ω − 1) D, its
+    product is t + W⁻¹ (phat − (2/ω − 1) D t) with t = W⁻ᵀ phat: one backward solve over the upper entries and one
+    forward solve over the lower ones, and t is the search direction p itself, so x is updated in place. r·z =
+    rhat·(D/ω) rhat and p·A p = phat·qhat. The forward pass also forms r = W rhat from the same entries, so the
+    stopping test ‖r‖² ≤ tolerance² ‖b‖² is on the residual in the original variables (the recurrence's; at L/80 it
+    agreed with b − A x to 1e-9 of itself). Returns (iterations, ‖r‖², ‖b‖²).
     """
     n = A.rows[None]
     bb = 0.0
-    rr = 0.0
     ti.loop_config(serialize=True)
-    for i in range(n):  # r = b − A x and the forward sweep
-        r = _initial_residual(A, x, w.r, i)
-        ssor_forward_row(A, w, i, r, omega)
-        w.p[i] = 0.0
-        w.q[i] = 0.0
-        w.scatter[i] = 0.0
+    for i in range(n):  # r = b − A x, then rhat = W⁻¹ r by the forward solve (s holds r until it is read)
         bb += A.rhs[i] * A.rhs[i]
-        rr += r * r
-    rz = ssor_backward_sweep(A, w, omega)
+        w.s[i] = A.rhs[i] - row_product(A, x, i)
+        w.phat[i] = 0.0
+    gamma = 0.0
+    ti.loop_config(serialize=True)
+    for i in range(n):
+        d = A.diag[i] / omega
+        y = w.s[i]
+        for e in range(A.upper_end[i], A.row_start[i + 1]):
+            y -= A.val[e] * w.rhat[A.col[e]]
+        w.rhat[i] = y / d
+        gamma += w.rhat[i] * d * w.rhat[i]
+    _eisenstat_backward(A, w, 0.0, omega)
+    sums = _eisenstat_forward(A, w, omega)
+    pq, rr = sums[0], sums[1]
     iterations = 0
-    beta = 0.0
     while bb > 0.0 and rr > tolerance_sq * bb and iterations < max_iterations and rr == rr:
-        pq = 0.0
-        for i in range(n):
-            pq += _ssor_direction(A, w, i, beta)
         alpha = 0.0
         if pq > 0.0:
-            alpha = rz / pq
-        rr = 0.0
+            alpha = gamma / pq
+        gamma_new = 0.0
+        ti.loop_config(serialize=True)
         for i in range(n):
-            x[i] += alpha * w.p[i]
-            r = w.r[i] - alpha * w.q[i]
-            w.r[i] = r
-            rr += r * r
-            ssor_forward_row(A, w, i, r, omega)
+            x[i] += alpha * w.t[i]
+            rhat = w.rhat[i] - alpha * w.qhat[i]
+            w.rhat[i] = rhat
+            gamma_new += rhat * (A.diag[i] / omega) * rhat
+        beta = 0.0
+        if gamma > 0.0:
+            beta = gamma_new / gamma
+        gamma = gamma_new
+        _eisenstat_backward(A, w, beta, omega)
+        sums = _eisenstat_forward(A, w, omega)
+        pq, rr = sums[0], sums[1]
         iterations += 1
-        if rr > tolerance_sq * bb:
-            rz_new = ssor_backward_sweep(A, w, omega)
-            beta = 0.0
-            if rz > 0.0:
-                beta = rz_new / rz
-            rz = rz_new
     return ti.Vector([iterations, rr, bb])
