@@ -99,3 +99,27 @@ def test_a_point_is_named_by_its_values_and_the_sweep_s_overrides():
 def test_grid_values_keep_bracketed_commas():
     assert parse_grid(["probe[0].x=0.1,0.2", "a.b=[1, 2],[3, 4]"]) == {"probe[0].x": ["0.1", "0.2"],
                                                                        "a.b": ["[1, 2]", "[3, 4]"]}
+
+
+def test_the_buoyancy_metric_compares_the_fixed_blocks_after_settling(tmp_path):
+    """still_buoyancy_error on a run.h5 written here: α_b F_z against ρ g A_sub, means over t >= 0.5 s, the worst
+    fixed block; a free block and the settling transient are left out."""
+    import h5py
+    import numpy as np
+
+    from tidemmps.commands.metrics import METRICS as NAMED
+
+    t = np.linspace(0.0, 1.0, 11)
+    with h5py.File(tmp_path / "run.h5", "w") as f:
+        blocks = f.create_group("blocks")
+        blocks.attrs["names"] = ["held", "loose"]
+        blocks.attrs["alpha_b"] = 0.5
+        blocks["time"] = t
+        for name, fixed, fz in (("held", True, 2.2), ("loose", False, 9.0)):
+            group = blocks.create_group(name)
+            group.attrs["fixed"] = fixed
+            force = np.zeros((len(t), 2))
+            force[:, 1] = np.where(t >= 0.5, fz, 100.0)  # the transient before 0.5 s must not count
+            group["pressure_force"] = force
+            group["buoyancy_reference"] = np.full(len(t), 1.0)
+    assert NAMED["still_buoyancy_error"].function(tmp_path) == pytest.approx(0.1)  # 0.5 * 2.2 / 1 - 1

@@ -108,6 +108,25 @@ def dam_break_height_error(run_dir: Path) -> float:
     return float(_dam_break(run_dir)["unshifted"]["height_max_error"])
 
 
+def still_buoyancy_error(run_dir: Path) -> float:
+    """Blocks in still water: the largest |α_b ⟨F_z⟩ / ⟨ρ g A_sub⟩ − 1| over the fixed blocks, means after
+    ``SETTLE`` (the band pressure force against the buoyancy of the outline below the water; docs/physics.md §7.1)."""
+    with RunFile(run_dir) as run:
+        if not run.has("blocks"):
+            return math.nan
+        keep = run.block_time() >= SETTLE
+        alpha_b = float(run.block_attribute("", "alpha_b"))
+        errors = []
+        for name in run.block_names:
+            if not bool(run.block_attribute(name, "fixed")) or not run.has(f"blocks/{name}/pressure_force"):
+                continue
+            force = alpha_b * run.block(name, "pressure_force")[keep, 1].mean()
+            reference = run.block(name, "buoyancy_reference")[keep].mean()
+            if reference > 0:
+                errors.append(abs(force / reference - 1.0))
+    return float(max(errors)) if errors else math.nan
+
+
 @functools.lru_cache(maxsize=8)
 def _wall_pressure(run_dir: str, _h5_mtime: int) -> dict:
     """The MARIN comparison of ``tidemmps validate`` (its features only, nothing written)."""
@@ -143,6 +162,8 @@ METRICS = {m.name: m for m in (
            "tidemmps validate reports", dam_break_front_error),
     Metric("dam_break_height_error", "-", "dam break: largest relative column-height error, unshifted",
            dam_break_height_error),
+    Metric("still_buoyancy_error", "-", "blocks in still water: largest |alpha_b F_z / (rho g A_sub) - 1| over the "
+           "fixed blocks after settling", still_buoyancy_error),
     Metric("wall_pressure_impact_error", "t*", "MARIN dam break: |impact time at P1 - measured| (tidemmps validate)",
            _marin("impact_dt")),
     Metric("wall_pressure_plateau_error", "-", "MARIN dam break: |relative error of the P1 plateau, 3.3 < t* < 4.6|",

@@ -143,6 +143,14 @@ class RunFile:
         """One quantity of block ``name`` over the frames (``position`` [F, 2] m, ``angle`` [F] rad, …)."""
         return self._read(f"blocks/{name}/{quantity}")
 
+    def block_time(self) -> np.ndarray:
+        """[F] s: the frame times of the block series."""
+        return self._read("blocks/time")
+
+    def block_attribute(self, name: str, attribute: str):
+        """An attribute of block ``name`` (``mass``, ``fixed``, …), or of ``/blocks`` itself with ``name = ""``."""
+        return self._attribute(f"blocks/{name}" if name else "blocks", attribute)
+
     def waves(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(frame times [s] [F], cell centres [m] [N], η [m] [F, N]) of the Boussinesq grid."""
         return self._read("waves/time"), self._read("waves/x"), self._read("waves/eta")

@@ -131,7 +131,7 @@ class MPSConfig(SceneModel):
     jacobi_relaxation: float = Field(1.0, gt=0, le=1, description="Damping factor omega of the Jacobi update [-].")
     preconditioner: Literal["jacobi", "ssor", "auto"] = Field(
         "auto", description="Preconditioner of the CG: 'jacobi' (diagonal), 'ssor' (symmetric SOR, serial: "
-        "~3.4x fewer iterations, ~15 % faster steps on the CPU), 'auto' = ssor on the CPU backend, jacobi on a GPU "
+        "~3.4x fewer iterations, ~25 % faster steps on the CPU), 'auto' = ssor on the CPU backend, jacobi on a GPU "
         "(docs/validation/mps.md).")
     ssor_relaxation: float = Field(1.6, gt=0, lt=2, description="Relaxation omega of the SSOR preconditioner [-] "
                                    "(1.5-1.7 took the fewest iterations at L/80).")
