@@ -26,11 +26,7 @@ def dam_break_layout(scene, height_over_width: float, aspect_tolerance: float) -
     ``aspect_tolerance``), one ``front`` probe and one ``column_height`` probe at the wall behind the column, both
     on the column's floor; otherwise a :class:`SceneError` naming the key."""
     source = scene.source_path
-    boxes = [r for r in scene.fluid if r.kind == "box"]
-    if len(scene.fluid) != 1 or not boxes:
-        raise SceneError(source, "fluid", f"validate needs exactly one fluid box, the column "
-                         f"(found {len(scene.fluid)} fluid region(s))")
-    box = boxes[0]
+    box = _column(scene)
     width, high = box.x_max - box.x_min, box.z_max - box.z_min
     aspect = high / width
     if abs(aspect / height_over_width - 1) > aspect_tolerance:
@@ -47,6 +43,14 @@ def dam_break_layout(scene, height_over_width: float, aspect_tolerance: float) -
             raise SceneError(source, f"probe[{i}].z_floor", f"the probe's floor {floor:g} m is not the "
                              f"column's base z = {box.z_min:g} m")
     return DamBreakLayout(width, back_wall, front.name, height.name, scene.physics.gravity)
+
+
+def _column(scene):
+    """The scene's one fluid box, the column of a dam break; otherwise a :class:`SceneError` on ``fluid``."""
+    if len(scene.fluid) != 1 or scene.fluid[0].kind != "box":
+        raise SceneError(scene.source_path, "fluid", f"validate needs exactly one fluid box, the column "
+                         f"(found {len(scene.fluid)} fluid region(s))")
+    return scene.fluid[0]
 
 
 def _one_probe(scene, kind: str):
@@ -78,11 +82,7 @@ def wall_pressure_layout(scene, column_length_over_height: float, tank_length_ov
     probe on the far wall at the height of each sensor of ``sensor_heights`` (scaled by H / ``column_height``, to
     within a spacing); P1 is required. Otherwise a :class:`SceneError` naming the key."""
     source, l0 = scene.source_path, scene.mps.particle_spacing
-    boxes = [r for r in scene.fluid if r.kind == "box"]
-    if len(scene.fluid) != 1 or not boxes:
-        raise SceneError(source, "fluid", f"validate needs exactly one fluid box, the column "
-                         f"(found {len(scene.fluid)} fluid region(s))")
-    box = boxes[0]
+    box = _column(scene)
     H, length = box.z_max - box.z_min, box.x_max - box.x_min
     if abs(length / H / column_length_over_height - 1) > tolerance:
         raise SceneError(source, "fluid[0]", f"the MARIN column is {column_length_over_height:g} times as long as "
@@ -95,9 +95,7 @@ def wall_pressure_layout(scene, column_length_over_height: float, tank_length_ov
         raise SceneError(source, "domain.x_max", f"the MARIN tank is {tank_length_over_height:g} H long; this one "
                          f"is {tank:g} m with H = {H:g} m")
     sensors = {}
-    for i, p in enumerate(scene.probe):
-        if p.kind != "wall_pressure":
-            continue
+    for p in (p for p in scene.probe if p.kind == "wall_pressure"):
         for sensor, z in sensor_heights.items():
             if abs(p.x - far_wall) <= l0 and abs(p.z - box.z_min - z * H / column_height) <= l0:
                 sensors.setdefault(sensor, p.name)
