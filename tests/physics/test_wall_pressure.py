@@ -2,9 +2,10 @@
 measured at sensor P1 on the far wall, through ``tidemmps run`` and ``tidemmps validate`` (issue 15): impact time
 within 0.05 t*, the plateau 3.3 < t* < 4.6 within 10 %, the secondary peak's time within 0.1 t*.
 
-The shipped KO96 source (γ_r = 0.2) meets none of the three (docs/validation/mps.md, "Wall pressure"): the
-impact builds up too slowly and the plateau is 36 % low, so those assertions are strict xfails carrying the
-numbers; the run itself, the record and the command's outputs are asserted.
+The shipped KO96 source (γ_r = 0.2) meets none of the three (docs/validation/mps.md, "Issue 15, second pass"):
+the impact builds up too slowly and the plateau is 30-36 % low, so those assertions are strict xfails carrying
+the numbers (this run, 2 threads: +0.07 t*, -30 %, +0.64 t*; one thread: +0.19 t*, -36 %, +0.41 t* — the chaotic
+flow spreads round-off that far); the run itself, the record and the command's outputs are asserted.
 """
 
 import json
@@ -39,16 +40,16 @@ def test_the_run_keeps_its_water_and_validate_writes_its_files(validated):
     assert 0.2 < summary["model"]["plateau"] < 1.0 and summary["model"]["secondary_peak"] > summary["model"]["plateau"]
 
 
-@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the impact at P1 comes 0.19 t* late (l0 = H/30)")
+@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the impact at P1 comes 0.07-0.19 t* late (l0 = H/30)")
 def test_impact_time(validated):
     assert abs(validated[2]["impact_dt"]) <= 0.05
 
 
-@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the P1 plateau is 36 % low (l0 = H/30)")
+@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the P1 plateau is 30-36 % low (l0 = H/30)")
 def test_plateau(validated):
     assert abs(validated[2]["plateau_error"]) <= 0.10
 
 
-@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the secondary peak comes 0.41 t* late (l0 = H/30)")
+@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the secondary peak comes 0.41-0.64 t* late (l0 = H/30)")
 def test_secondary_peak_time(validated):
     assert abs(validated[2]["secondary_dt"]) <= 0.1
