@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tidemmps.commands.tables import write_csv
 from tidemmps.errors import SceneError
 
 
@@ -107,11 +108,7 @@ def chart(sweep_csv: Path, errors: list[str], cost: str = "wall_time_s", out_dir
         if numeric:
             path = out_dir / f"convergence_{label}.png"
             files.append(_convergence_chart(path, rows, keys, numeric, error, label, orders))
-    with (out_dir / "orders.csv").open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, ["error", "key", "line", "points", "observed_order"])
-        writer.writeheader()
-        writer.writerows(orders)
-    files.append(out_dir / "orders.csv")
+    files.append(write_csv(out_dir / "orders.csv", orders, ["error", "key", "line", "points", "observed_order"]))
     return files
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from tidemmps.mps.stability import stability_warnings
 from tidemmps.scene import load_scene, scene_path
 from tidemmps.scene.describe import describe
 
@@ -43,7 +42,7 @@ def print_fluid(info: dict) -> None:
         solver += f" ({info['preconditioner']} preconditioner)"
     print(f"  pressure solver {solver}, tolerance {info['solver_tolerance']:g}; {info['source']} source; "
           f"gradient {info['gradient']}" + (" with the correction matrix" if info["gradient_correction"] else ""))
-    for warning in stability_warnings(info):
+    for warning in info["warnings"]:
         print(f"  WARNING: {warning}")
 
 

@@ -88,16 +88,21 @@ def still_level(run_dir: Path) -> float:
     return float((level.mean() - scene.fluid[0].z_max) / scene.mps.particle_spacing)
 
 
+def _once_per_run(function: Callable[[Path], dict]) -> Callable[[Path], dict]:
+    """``function`` of a run folder, computed once per version of its run.h5 (several metrics read one result)."""
+    @functools.lru_cache(maxsize=8)
+    def cached(run_dir: str, _h5_mtime: int) -> dict:
+        return function(Path(run_dir))
+
+    return lambda run_dir: cached(str(run_dir), (Path(run_dir) / "run.h5").stat().st_mtime_ns)
+
+
+@_once_per_run
 def _dam_break(run_dir: Path) -> dict:
-    return _validated(str(run_dir), (run_dir / "run.h5").stat().st_mtime_ns)
-
-
-@functools.lru_cache(maxsize=8)
-def _validated(run_dir: str, _h5_mtime: int) -> dict:
-    """``tidemmps validate`` of a run folder, once per version of its run.h5 (both dam-break metrics read it)."""
+    """``tidemmps validate`` of a run folder (both dam-break metrics read it)."""
     from tidemmps.commands.validate import validate_run
 
-    return validate_run(Path(run_dir), Path(run_dir) / "validation")
+    return validate_run(run_dir, run_dir / "validation")
 
 
 def dam_break_front_error(run_dir: Path) -> float:
@@ -127,20 +132,17 @@ def still_buoyancy_error(run_dir: Path) -> float:
     return float(max(errors)) if errors else math.nan
 
 
-@functools.lru_cache(maxsize=8)
-def _wall_pressure(run_dir: str, _h5_mtime: int) -> dict:
+@_once_per_run
+def _wall_pressure(run_dir: Path) -> dict:
     """The MARIN comparison of ``tidemmps validate`` (its features only, nothing written)."""
-    from tidemmps.commands.validate_pressure import layout_of, read_sensors
-    from tidemmps.diagnostics import marin
-    from tidemmps.diagnostics.validation import wall_pressure_errors
+    from tidemmps.commands.validate_pressure import compare
 
-    scene = _scene(Path(run_dir))
-    return wall_pressure_errors(*read_sensors(Path(run_dir), layout_of(scene))["P1"], marin.P1)
+    return compare(run_dir, _scene(run_dir))[2]
 
 
 def _marin(key: str) -> Callable[[Path], float]:
     def metric(run_dir: Path) -> float:
-        return abs(float(_wall_pressure(str(run_dir), (run_dir / "run.h5").stat().st_mtime_ns)[key]))
+        return abs(float(_wall_pressure(run_dir)[key]))
     return metric
 
 

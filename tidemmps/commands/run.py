@@ -16,12 +16,11 @@ import numpy as np
 from tidemmps import runtime
 from tidemmps.diagnostics.probes.block_pickup import format_results
 from tidemmps.errors import SceneError, SimulationError
-from tidemmps.mps.stability import stability_warnings
 from tidemmps.recorders import HDF5_FILE_NAME, RERUN_FILE_NAME, open_recorders
 from tidemmps.recorders.hdf5 import write_table
 from tidemmps.scene import load_scene, scene_path, write_resolved
 from tidemmps.scene.build import build_simulation
-from tidemmps.scene.describe import describe
+from tidemmps.scene.describe import water_warnings
 from tidemmps.scene.geometry import particle_set
 from tidemmps.scene.run_info import run_info
 from tidemmps.scene.settings import run_settings
@@ -96,6 +95,9 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
     earlier = earlier_run_files(out_dir, overwrite)
     config = runtime.init(arch, precision, threads)
     particles = particle_set(scene)
+    warnings = water_warnings(scene, particles)
+    for warning in warnings:
+        print(f"warning: {warning}", flush=True)
     simulation = build_simulation(scene, particles)  # what only the built scene shows is refused before any file
     prepare_out_dir(out_dir, earlier)
     write_resolved(scene, out_dir / "scene.resolved.toml")
@@ -129,6 +131,7 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
             "neighbor_builds": fluid.neighbor_builds if fluid else 0,
             "block_neighbor_builds": blocks.neighbor_builds if blocks else 0,
             "arch": config.arch, "precision": config.precision, "versions": versions(),
+            "warnings": warnings,
         }
         if fluid is not None:
             summary["water"] = water_balance(simulation, scene)
@@ -167,9 +170,6 @@ def water_balance(simulation, scene) -> dict:
 
 def command(args) -> int:
     scene = load_scene(scene_path(args.scene), args.overrides)
-    info = describe(scene)
-    for warning in stability_warnings(info) if info["fluid"] else []:
-        print(f"warning: {warning}", flush=True)
     summary = run_scene(scene, args.out, live=args.live, progress=not args.quiet, arch=args.arch,
                         precision=args.precision, threads=args.threads, overwrite=args.overwrite)
     for rows in summary.get("block_pickup", {}).values():

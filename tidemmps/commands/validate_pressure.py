@@ -69,12 +69,17 @@ def read_sensors(run_dir: Path, layout) -> dict[str, tuple[np.ndarray, np.ndarra
     return records
 
 
+def compare(run_dir: Path, scene) -> tuple:
+    """(layout, {sensor: (t*, p*)}, P1's comparison with Buchner (2002): ``wall_pressure_errors``)."""
+    layout = layout_of(scene)
+    records = read_sensors(Path(run_dir), layout)
+    return layout, records, wall_pressure_errors(*records["P1"], marin.P1)
+
+
 def validate_wall_pressure(run_dir: Path, scene, out_dir: Path | None = None) -> dict:
     """Compare a MARIN run with the measurement; write the CSV, the chart and the summary; return the summary."""
     run_dir = Path(run_dir)
-    layout = layout_of(scene)
-    records = read_sensors(run_dir, layout)
-    e = wall_pressure_errors(*records["P1"], marin.P1)
+    layout, records, e = compare(run_dir, scene)
     summary = {"column_height_m": layout.column_height, "sensors": layout.sensors,
                "smoothing_t_star": PRESSURE_SMOOTHING_T, "model": e["model"], "reference": e["reference"],
                "impact_dt": e["impact_dt"], "plateau_error": e["plateau_error"], "secondary_dt": e["secondary_dt"],

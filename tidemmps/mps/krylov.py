@@ -10,8 +10,8 @@ workspace of named vectors, allocated once for the system's size:
   read of the matrix per iteration), one serial launch;
 - :func:`cg_start` / :func:`cg_iterate` — Jacobi-preconditioned CG as one launch of parallel loops per iteration
   (the GPU path);
-- :func:`jacobi_sweep` — one damped Jacobi sweep; :func:`residual_norms`, and :func:`true_residual_norms` in
-  f64 whatever the storage precision.
+- :func:`jacobi_sweep` — one damped Jacobi sweep; :func:`residual_norms`, the true residual in f64 whatever the
+  storage precision.
 
 Each solve kernel stops when ‖r‖² ≤ tolerance² ‖b‖² and returns (iterations, ‖r‖², ‖b‖²) or the norms it ends
 with; the host side (``pressure_solvers.py``) turns a miss into an error.
@@ -105,21 +105,10 @@ def row_product(A: ti.template(), vec: ti.template(), i):
 
 
 @ti.kernel
-def residual_norms(A: ti.template(), x: ti.template()) -> ti.types.vector(2, float):
-    """(‖b − A x‖², ‖b‖²)."""
-    rr = 0.0
-    bb = 0.0
-    for i in range(A.rows[None]):
-        r = A.rhs[i] - row_product(A, x, i)
-        rr += r * r
-        bb += A.rhs[i] * A.rhs[i]
-    return ti.Vector([rr, bb])
-
-
-@ti.kernel
-def true_residual_norms(A: ti.template(), x: ti.template()) -> ti.types.vector(2, ti.f64):
-    """(‖b − A x‖², ‖b‖²) accumulated in f64 from whatever precision the system is stored in: in f32 the CG's
-    recursive residual drifts below the true one (at L/160 it reported 8.7e-7 when the true residual was 2.0e-5)."""
+def residual_norms(A: ti.template(), x: ti.template()) -> ti.types.vector(2, ti.f64):
+    """(‖b − A x‖², ‖b‖²), formed from A and x and accumulated in f64 whatever precision they are stored in: the
+    true residual, where the CG's recursive one can drift below it in f32 (at L/160 it reported 8.7e-7 when the
+    true residual was 2.0e-5)."""
     rr = ti.f64(0.0)
     bb = ti.f64(0.0)
     for i in range(A.rows[None]):

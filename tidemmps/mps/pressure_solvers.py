@@ -43,6 +43,7 @@ def _not_converged(name: str, iterations: int, residual: float, tolerance: float
 class _Solver:
     name = ""
     workspace = None  # the workspace class of the solver
+    recursive_residual = True  # its residual is a recurrence's, which drifts from the true one in f32
 
     def __init__(self, tolerance: float, max_iterations: int):
         self.tolerance, self.max_iterations = tolerance, max_iterations
@@ -61,20 +62,24 @@ class _Solver:
             raise _not_converged(self.name, iterations, math.sqrt(rr / bb), self.tolerance)
         return SolveResult(iterations, math.sqrt(rr / bb))
 
-    def checked(self, system: K.SparseSystem, x, result: SolveResult) -> SolveResult:
-        """``result``, after the true residual is checked in f64 when the fields are f32: a converged f32 CG can
-        report a residual 20 times below its true one. A miss restarts the solver from its answer (up to
-        ``F32_RESTARTS`` times, while it still iterates); :class:`PressureSolverError` if the f32 solve cannot reach
-        the tolerance."""
-        if runtime.real_dtype() is not np.float32 or result.iterations == 0:
+    def solve(self, system: K.SparseSystem, x) -> SolveResult:
+        """Solve A x = b in place, warm-started from x, to the tolerance; :class:`PressureSolverError` if not."""
+        return self._checked(system, x, self._solve(system, x))
+
+    def _checked(self, system: K.SparseSystem, x, result: SolveResult) -> SolveResult:
+        """``result``, after the true residual is checked in f64 when the fields are f32 and the solver's residual is
+        a recurrence: a converged f32 CG can report a residual 20 times below its true one. A miss restarts the
+        solver from its answer (up to ``F32_RESTARTS`` times, while it still iterates); :class:`PressureSolverError`
+        if the f32 solve cannot reach the tolerance."""
+        if not self.recursive_residual or runtime.real_dtype() is not np.float32 or result.iterations == 0:
             return result
         iterations = result.iterations
         for _ in range(F32_RESTARTS + 1):
-            rr, bb = (float(v) for v in K.true_residual_norms(system, x))
+            rr, bb = (float(v) for v in K.residual_norms(system, x))
             true = math.sqrt(rr / bb) if bb > 0 else 0.0
             if true <= self.tolerance:
                 return SolveResult(iterations, true)
-            again = self.solve(system, x)
+            again = self._solve(system, x)
             if again.iterations == 0:
                 break
             iterations += again.iterations
@@ -107,7 +112,7 @@ class ConjugateGradient(_Solver):
         self.workspace = (K.SSORWork if preconditioner == "ssor" else K.ParallelWork if self.parallel
                           else K.PipelinedWork)
 
-    def solve(self, system: K.SparseSystem, x) -> SolveResult:
+    def _solve(self, system: K.SparseSystem, x) -> SolveResult:
         work = self.prepare(system)
         if self.parallel:
             return self._solve_parallel(system, work, x)
@@ -132,19 +137,20 @@ class ConjugateGradient(_Solver):
 
 
 class Jacobi(_Solver):
-    """Damped Jacobi iteration with relaxation ω; the residual is checked every ``check_interval`` sweeps."""
+    """Damped Jacobi iteration with relaxation ω; the true residual is checked every ``check_interval`` sweeps."""
 
     name = "jacobi"
     check_interval = 10
     workspace = K.JacobiWork
+    recursive_residual = False
 
     def __init__(self, tolerance: float, max_iterations: int, relaxation: float):
         super().__init__(tolerance, max_iterations)
         self.relaxation = relaxation
 
-    def solve(self, system: K.SparseSystem, x) -> SolveResult:
+    def _solve(self, system: K.SparseSystem, x) -> SolveResult:
         work = self.prepare(system)
-        rr, bb = K.residual_norms(system, x)
+        rr, bb = (float(v) for v in K.residual_norms(system, x))
         if bb == 0.0:
             return SolveResult(0, 0.0)
         iterations = 0
@@ -155,7 +161,7 @@ class Jacobi(_Solver):
             for _ in range(sweeps):
                 K.jacobi_sweep(system, work, x, self.relaxation)
             iterations += sweeps
-            rr = K.residual_norms(system, x)[0]
+            rr = float(K.residual_norms(system, x)[0])
         return SolveResult(iterations, math.sqrt(rr / bb))
 
 

@@ -128,8 +128,7 @@ class MPSSolver(Stage):
             self._rebuild_neighbors(reorder=True)
         P.extrapolate_start(st)
         self.prepare_pressure_system(dt)
-        solve = self.pressure_solver
-        self.last_solve = solve.checked(f.system, st.p_solve, solve.solve(f.system, st.p_solve))  # warm-started
+        self.last_solve = self.pressure_solver.solve(f.system, st.p_solve)  # warm-started from the previous solution
         P.publish_pressure(st, int(s.clip_negative_pressure))
         E.compute_minimum_pressure(st, nb, f)
         E.correct(st, nb, f, dt)

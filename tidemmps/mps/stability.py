@@ -13,14 +13,13 @@ TIME_STEP_ADVICE = (f"lower time.dt (keep the gravity-wave number dt sqrt(g H)/l
 SOLVER_TOLERANCE_LIMIT = 1e-2
 
 
-def stability_warnings(info: dict) -> list[str]:
-    """One line per setting of a scene's water (``describe(scene)``) past where runs were measured to fail."""
+def stability_warnings(wave: float, tolerance: float) -> list[str]:
+    """One line per setting of a scene's water past where runs were measured to fail: the gravity-wave number
+    Δt_max √(g H)/l0 and the PPE tolerance."""
     out = []
-    wave = info["gravity_wave_number_at_dt_max"]
     if wave > GRAVITY_WAVE_LIMIT:
         out.append(f"gravity-wave number dt_max sqrt(g H)/l0 = {wave:.3g} is above {GRAVITY_WAVE_LIMIT}: runs went "
                    "unstable from 0.56 on; lower time.dt (docs/validation/stability_map.md)")
-    tolerance = info["solver_tolerance"]
     if tolerance > SOLVER_TOLERANCE_LIMIT:
         out.append(f"mps.solver_tolerance = {tolerance:g} is above {SOLVER_TOLERANCE_LIMIT:g}: the pressure is left "
                    "unsolved (the still tank's pressure noise was 0.21 rho g d at 0.1, 0.022 at 1e-6); tighten "

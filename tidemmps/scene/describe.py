@@ -9,6 +9,7 @@ from tidemmps.contract.kinds import DUMMY, FLUID, WALL
 from tidemmps.dem.contact_law import ContactBody, contact_mass
 from tidemmps.mps.lattice_constants import lattice_constants
 from tidemmps.mps.mound_law import mound_drag_coefficient
+from tidemmps.mps.stability import stability_warnings
 from tidemmps.scene import geometry
 from tidemmps.scene.build import check_dem_stability, check_physics
 from tidemmps.scene.run_info import fluid_height
@@ -27,6 +28,7 @@ def describe(scene) -> dict:
     cn, cl = lattice_constants(m.radius_density, l0), lattice_constants(m.radius_laplacian, l0)
     height = fluid_height(particles, l0)
     speed = math.sqrt(2.0 * scene.physics.gravity * height)  # free-fall speed over the fluid height
+    wave = gravity_wave_number(scene, particles)
     dt_max = scene.time.dt
     dt = min(dt_max, mps_settings(scene).stable_dt(speed))
     return {
@@ -39,8 +41,8 @@ def describe(scene) -> dict:
         "dt_max_s": dt_max, "dt_at_reference_speed_s": dt,
         "courant_at_dt_max": speed * dt_max / l0, "courant_at_dt": speed * dt / l0,
         "viscous_number_at_dt": scene.physics.viscosity * dt / l0**2,
-        # Δt √(g H)/l0 at dt_max, against mps.stability.GRAVITY_WAVE_LIMIT
-        "gravity_wave_number_at_dt_max": dt_max * math.sqrt(scene.physics.gravity * height) / l0,
+        "gravity_wave_number_at_dt_max": wave,
+        "warnings": water_warnings(scene, particles),
         "pressure_solver": m.pressure_solver, "solver_tolerance": m.solver_tolerance,
         "preconditioner": m.preconditioner, "source": m.source,
         "gradient": m.gradient, "gradient_correction": m.gradient_correction,
@@ -50,6 +52,20 @@ def describe(scene) -> dict:
                     "drag_constant_per_m": mound_drag_coefficient(mound.drag_coefficient, mound.porosity, l0)}
                    for mound in scene.mound],
     }
+
+
+def gravity_wave_number(scene, particles) -> float:
+    """Δt_max √(g H)/l0, H the height of the initial water (against ``mps.stability.GRAVITY_WAVE_LIMIT``)."""
+    l0 = scene.mps.particle_spacing
+    return scene.time.dt * math.sqrt(scene.physics.gravity * fluid_height(particles, l0)) / l0
+
+
+def water_warnings(scene, particles) -> list[str]:
+    """``mps.stability.stability_warnings`` of the scene's water (none without water); ``check`` and ``run``
+    print them."""
+    if not geometry.has_fluid(scene):
+        return []
+    return stability_warnings(gravity_wave_number(scene, particles), scene.mps.solver_tolerance)
 
 
 def describe_coupling(scene, shapes) -> dict | None:
