@@ -6,11 +6,14 @@ Fields and kernels belong to one runtime; ``init`` again invalidates every earli
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")  # else every ti.init phones home
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")  # the banner only with --verbose (cli.py)
 
 import taichi as ti  # noqa: E402
 
@@ -26,7 +29,24 @@ class RuntimeConfig:
     debug: bool = False
 
 
-_active: RuntimeConfig | None = None
+@dataclass(frozen=True)
+class ActiveRuntime:
+    """What ``init`` asked for (``requested``) and the backend Taichi actually started on (``arch``: ``cpu`` or the
+    GPU backend's name; Taichi falls back to the CPU when the asked-for backend is missing)."""
+
+    requested: RuntimeConfig
+    arch: str
+
+    @property
+    def precision(self) -> str:
+        return self.requested.precision
+
+    @property
+    def fell_back(self) -> bool:
+        return self.requested.arch != "gpu" and self.arch != self.requested.arch
+
+
+_active: ActiveRuntime | None = None
 
 # Light loops (vector updates, reductions over a few 10k elements) run serially on the CPU backend: a parallel
 # loop there costs ~100 µs of thread dispatch on this machine class, more than the work itself. Kernels read
@@ -40,12 +60,18 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "tidemmps" / "ticache"
 
 
-def init(arch: str = "cpu", precision: str = "f64", threads: int = 0, debug: bool = False) -> RuntimeConfig:
-    """Initialise Taichi once for this configuration; a repeated call with the same configuration is free."""
+def verbose() -> bool:
+    """``--verbose`` on the command line (``TIDEMMPS_VERBOSE``): Taichi's own start-up messages are printed."""
+    return bool(os.environ.get("TIDEMMPS_VERBOSE"))
+
+
+def init(arch: str = "cpu", precision: str = "f64", threads: int = 0, debug: bool = False) -> ActiveRuntime:
+    """Initialise Taichi once for this configuration; a repeated call with the same configuration is free. Returns
+    what was asked for and the backend that really runs."""
     global _active, LIGHT_LOOPS_SERIAL
     config = RuntimeConfig(arch, precision, threads, debug)
-    if _active == config:
-        return config
+    if _active is not None and _active.requested == config:
+        return _active
     if arch not in ARCHES:
         raise ValueError(f"unknown arch {arch!r}; choose one of {', '.join(ARCHES)}")
     if precision not in PRECISIONS:
@@ -62,13 +88,17 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int = 0, debug: boo
     )
     if threads > 0:
         kwargs["cpu_max_num_threads"] = threads
-    LIGHT_LOOPS_SERIAL = arch == "cpu"
-    ti.init(**kwargs)
-    _active = config
-    return config
+    quiet = contextlib.nullcontext() if verbose() else contextlib.redirect_stdout(io.StringIO())
+    with quiet:  # "[Taichi] Starting on arch=..." is a plain print
+        ti.init(**kwargs)
+    started = ti.lang.impl.current_cfg().arch
+    running = "cpu" if started == ti._lib.core.host_arch() else ti._lib.core.arch_name(started)
+    LIGHT_LOOPS_SERIAL = running == "cpu"
+    _active = ActiveRuntime(config, running)
+    return _active
 
 
-def active() -> RuntimeConfig | None:
+def active() -> ActiveRuntime | None:
     return _active
 
 

@@ -379,6 +379,28 @@ def test_progress_plain_lines_are_throttled_to_five_seconds():
     ]
 
 
+class CompilingClock(FakeClock):
+    """The first step takes 60 s (kernels compiling), every later one 0.25 s."""
+
+    def __init__(self):
+        super().__init__()
+        self.calls = 0
+
+    def __call__(self):
+        self.calls += 1
+        return self.now + (60.0 if self.calls > 1 else 0.0)
+
+
+def test_progress_eta_comes_from_the_warmed_up_rate():
+    clock, stream = CompilingClock(), io.StringIO()
+    progress = ProgressReport(stop_time=0.4, stream=stream, interactive=False, clock=clock)
+    report_steps(progress, make_steps(60), clock)
+    first = stream.getvalue().splitlines()[0]
+    # The compile minute is before the warm-up point: the ETA is the 0.25 s/step rate's, not the first step's.
+    assert first == "t=0.005/0.400 s  step 1  0 steps/s  ETA ?", first
+    assert stream.getvalue().splitlines()[1] == "t=0.105/0.400 s  step 21  4 steps/s  ETA 0:00:15"  # 0.295 s at 0.02 s/s
+
+
 def test_progress_bar_on_terminal():
     stream = io.StringIO()
     report_steps(ProgressReport(stop_time=0.2, stream=stream, interactive=True), make_steps(40))

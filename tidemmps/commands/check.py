@@ -10,6 +10,12 @@ def command(args) -> int:
     scene = load_scene(scene_path(args.scene), args.overrides)
     info = describe(scene)
     print(f"scene {info['scene']}: valid")
+    print_description(info)
+    return 0
+
+
+def print_description(info: dict) -> None:
+    """The facts of ``describe(scene)``, indented, one line each (``check`` and, before it steps, ``run``)."""
     if info["fluid"]:
         print_fluid(info)
     if info["blocks"]:
@@ -25,7 +31,6 @@ def command(args) -> int:
     if c:
         print(f"  coupling: {c['mode']} mode, alpha_b = {c['alpha_b']:g}, band {c['band_width_m']:.4g} m, overlap "
               f"drag K_b = {c['drag_constant_per_m']:.4g} 1/m, drag reaction {'on' if c['drag_reaction'] else 'off'}")
-    return 0
 
 
 def print_fluid(info: dict) -> None:

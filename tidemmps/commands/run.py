@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import datetime as dt
 import json
+import os
 import platform
 import subprocess
 from pathlib import Path
@@ -14,13 +15,15 @@ from pathlib import Path
 import numpy as np
 
 from tidemmps import runtime
+from tidemmps.commands.check import print_description
 from tidemmps.diagnostics.probes.block_pickup import format_results
 from tidemmps.errors import SceneError, SimulationError
 from tidemmps.recorders import HDF5_FILE_NAME, RERUN_FILE_NAME, open_recorders
 from tidemmps.recorders.hdf5 import write_table
+from tidemmps.recorders.live_viewer import start_viewer
 from tidemmps.scene import load_scene, scene_path, write_resolved
 from tidemmps.scene.build import build_simulation
-from tidemmps.scene.describe import water_warnings
+from tidemmps.scene.describe import describe
 from tidemmps.scene.geometry import particle_set
 from tidemmps.scene.run_info import run_info
 from tidemmps.scene.settings import run_settings
@@ -30,6 +33,18 @@ from tidemmps.version import __version__
 
 RECORDINGS = Path("recordings")
 RUN_FILES = ("run.json", HDF5_FILE_NAME, RERUN_FILE_NAME, "scene.resolved.toml")  # what a run writes
+# Tries a command as written, in a few steps (the docs-examples test): a run ends, "stopped", after this many steps.
+MAX_STEPS_ENV = "TIDEMMPS_MAX_STEPS"
+
+
+def step_limit() -> int | None:
+    """The ``TIDEMMPS_MAX_STEPS`` limit on a run's steps, or ``None`` (unset or empty)."""
+    value = os.environ.get(MAX_STEPS_ENV, "").strip()
+    if not value:
+        return None
+    if not value.isdigit() or int(value) < 1:
+        raise SceneError("environment", MAX_STEPS_ENV, f"must be a whole number of steps >= 1, got {value!r}")
+    return int(value)
 
 
 def git_commit() -> str:
@@ -91,14 +106,27 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
     written) and is re-raised; Ctrl-C with "interrupted"; a stop rule ends it with status "stopped: …".
     """
     plan = run_settings(scene)
+    max_steps = step_limit()
     out_dir = Path(out_dir) if out_dir is not None else default_out_dir(plan.name)
     earlier = earlier_run_files(out_dir, overwrite)
     config = runtime.init(arch, precision, threads)
     particles = particle_set(scene)
-    warnings = water_warnings(scene, particles)
+    facts = describe(scene, particles)
+    warnings = list(facts["warnings"])
+    if config.fell_back:
+        warnings.insert(0, f"--arch {arch} is not available here: running on {config.arch}")
+    if progress:
+        print(f"scene {plan.name}: {config.arch}, {config.precision}, into {out_dir}")
+        print_description({**facts, "warnings": []})
     for warning in warnings:
         print(f"warning: {warning}", flush=True)
     simulation = build_simulation(scene, particles)  # what only the built scene shows is refused before any file
+    if live and plan.rerun:
+        reason = start_viewer()
+        if reason is not None:
+            warnings.append(f"--live: {reason}; writing the file only")
+            print(f"warning: {warnings[-1]}", flush=True)
+            live = False
     prepare_out_dir(out_dir, earlier)
     write_resolved(scene, out_dir / "scene.resolved.toml")
     recorders = open_recorders(out_dir, run_info(scene, particles, simulation, git_commit()),
@@ -108,9 +136,11 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
         simulation.add_callback(ProgressReport(plan.stop, plan.name), IterationInterval(1))
     status, error = "completed", None
     try:
-        simulation.run()
+        simulation.run(max_steps=max_steps)
         if simulation.stop_reason is not None:
             status = f"stopped: {simulation.stop_reason}"
+        elif max_steps is not None and simulation.iteration >= max_steps and simulation.time < plan.stop:
+            status = f"stopped: {MAX_STEPS_ENV}={max_steps} steps reached"
     except SimulationError as exc:
         status, error = f"failed: {exc}", exc
     except KeyboardInterrupt as exc:

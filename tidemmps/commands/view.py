@@ -1,15 +1,18 @@
-"""``tidemmps view RUN``: open a run folder (or a ``.rrd``) in the rerun viewer."""
+"""``tidemmps view RUN``: open a run folder (or a ``.rrd``) in the rerun viewer; without a display, one line naming
+the alternatives, exit 2."""
 
 from __future__ import annotations
 
 import subprocess
-import sys
 
 from tidemmps.errors import SceneError
+from tidemmps.recorders.live_viewer import NO_DISPLAY, display_available, viewer_command
 
 
 def command(args) -> int:
     path = args.run / "run.rrd" if args.run.is_dir() else args.run
     if not path.is_file():
         raise SceneError(str(path), "", "no recording here (expected a run folder or a .rrd file)")
-    return subprocess.call([sys.executable, "-m", "rerun", "--bind", "127.0.0.1", str(path)])
+    if not display_available():
+        raise SceneError(str(path), "", f"cannot open a viewer: {NO_DISPLAY}")
+    return subprocess.call(viewer_command(path=path))

@@ -17,13 +17,13 @@ from tidemmps.scene.settings import contact_law, coupling_settings, mps_settings
 from tidemmps.scene.wave_model import describe_wave_model
 
 
-def describe(scene) -> dict:
+def describe(scene, particles=None) -> dict:
     """Particle counts, n0 and λ, Δt with its Courant, viscous and gravity-wave numbers; blocks, coupling, mounds
-    and the wave model, each ``None`` when absent."""
+    and the wave model, each ``None`` when absent. ``particles``: the scene's particle set if already built."""
     shapes = geometry.block_shapes(scene)
     check_physics(scene, shapes)
     waves = describe_waves(scene)
-    particles = geometry.particle_set(scene)
+    particles = geometry.particle_set(scene) if particles is None else particles
     m, l0 = scene.mps, scene.mps.particle_spacing
     cn, cl = lattice_constants(m.radius_density, l0), lattice_constants(m.radius_laplacian, l0)
     height = fluid_height(particles, l0)

@@ -108,6 +108,8 @@ def format_duration(seconds: float) -> str:
 
 LINE_INTERVAL_S = 5.0  # wall-clock seconds between plain progress lines
 _POSTFIX_INTERVAL_S = 0.5  # wall-clock seconds between steps/s updates on the bar
+# Steps before the ETA's rate is measured: the first steps compile kernels (seconds each on a cold cache).
+WARMUP_STEPS = 5
 
 
 class ProgressReport:
@@ -115,7 +117,9 @@ class ProgressReport:
 
     On an interactive terminal (``stream.isatty()``) a tqdm bar over [0, stop_time] s; otherwise lines such as
     ``t=0.120/0.400 s  step 812  312 steps/s  ETA 0:00:03`` at most every :data:`LINE_INTERVAL_S` seconds of wall
-    time, and one final line at ``finish``. ``clock`` (wall time in seconds) is injectable for tests.
+    time, and one final line at ``finish``. The ETA is the remaining simulated time over the simulated-time rate
+    since the first :data:`WARMUP_STEPS` steps (which compile kernels), ``?`` before. ``clock`` (wall time in
+    seconds) is injectable for tests.
     """
 
     def __init__(self, stop_time: float, name: str = "run", stream: TextIO | None = None, *,
@@ -131,6 +135,7 @@ class ProgressReport:
         self._finished = False
         self._start_wall = 0.0
         self._last = (0.0, 0.0, 0)  # (wall, sim time, steps seen) at the previous report
+        self._warm: tuple[float, float] | None = None  # (wall, sim time) once warmed up
         self._latest = None
         self._steps_seen = 0
 
@@ -146,8 +151,7 @@ class ProgressReport:
 
             self._bar = tqdm(
                 total=self.stop_time, file=self.stream, desc=self.name, dynamic_ncols=True,
-                bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.3f}/{total:.3f} s "
-                           "[{elapsed}<{remaining}{postfix}]")
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.3f}/{total:.3f} s [{elapsed}{postfix}]")
 
     def __call__(self, sim) -> None:
         if not self._started or self._finished:
@@ -157,16 +161,27 @@ class ProgressReport:
         self._latest = stats
         self._steps_seen += 1
         now = self._clock()
+        if self._steps_seen == WARMUP_STEPS:
+            self._warm = (now, stats.time)
         wall0, _, step0 = self._last
         if self._bar is not None:
             self._bar.update(min(stats.time, self.stop_time) - min(previous_time, self.stop_time))
             if now - wall0 >= _POSTFIX_INTERVAL_S:
                 rate = (self._steps_seen - step0) / (now - wall0)
-                self._bar.set_postfix_str(f"step {stats.step}, {rate:.0f} steps/s", refresh=False)
+                self._bar.set_postfix_str(f"step {stats.step}, {rate:.0f} steps/s, ETA {self.eta(now, stats.time)}",
+                                          refresh=False)
                 self._last = (now, stats.time, self._steps_seen)
         elif now - wall0 >= LINE_INTERVAL_S:
             self._write_line(now, stats)
             self._last = (now, stats.time, self._steps_seen)
+
+    def eta(self, now: float, time: float) -> str:
+        """The wall time still needed at the simulated-time rate since warm-up, as H:MM:SS; ``?`` before."""
+        if self._warm is None:
+            return "?"
+        wall0, time0 = self._warm
+        sim_rate = (time - time0) / (now - wall0) if now > wall0 else 0.0
+        return format_duration((self.stop_time - time) / sim_rate) if sim_rate > 0 else "?"
 
     def finish(self, status: str) -> None:
         if self._finished or not self._started:
@@ -184,14 +199,10 @@ class ProgressReport:
         self.stream.flush()
 
     def _write_line(self, now: float, stats) -> None:
-        wall0, time0, step0 = self._last
-        interval = now - wall0
-        rate = (self._steps_seen - step0) / interval
-        sim_rate = (stats.time - time0) / interval
-        remaining = self.stop_time - stats.time
-        eta = format_duration(remaining / sim_rate) if sim_rate > 0 else "?"
+        wall0, _, step0 = self._last
+        rate = (self._steps_seen - step0) / (now - wall0)
         self.stream.write(f"t={stats.time:.3f}/{self.stop_time:.3f} s  step {stats.step}  "
-                          f"{rate:.0f} steps/s  ETA {eta}\n")
+                          f"{rate:.0f} steps/s  ETA {self.eta(now, stats.time)}\n")
         self.stream.flush()
 
 
