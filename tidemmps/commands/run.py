@@ -97,6 +97,104 @@ def prepare_out_dir(out_dir: Path, earlier: list[Path]) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
 
 
+class RecordedRun:
+    """A scene built into a ``Simulation`` with its output folder, resolved scene and recorders open: ``tidemmps run``
+    steps it to the end, ``tidemmps play`` a frame at a time. ``close(status)`` closes every file and writes
+    ``run.json``; call it once, whatever happened.
+
+    ``record=False``: no folder and no files (``play --no-record``). ``announce``: print what was built and its
+    warnings before stepping; ``progress``: a progress bar or lines while stepping.
+    """
+
+    def __init__(self, scene, out_dir: Path | None = None, *, live: bool = False, announce: bool = True,
+                 progress: bool = True, arch: str = "cpu", precision: str = "f64", threads: int = 0,
+                 overwrite: bool = False, record: bool = True):
+        self.scene, self.plan, self.record = scene, run_settings(scene), record
+        self.out_dir = (Path(out_dir) if out_dir is not None else default_out_dir(self.plan.name)) if record else None
+        earlier = earlier_run_files(self.out_dir, overwrite) if record else []
+        self.config = runtime.init(arch, precision, threads)
+        self.particles = particle_set(scene)
+        facts = describe(scene, self.particles)
+        self.warnings = list(facts["warnings"])
+        if self.config.fell_back:
+            self.warnings.insert(0, f"--arch {arch} is not available here: running on {self.config.arch}")
+        if announce:
+            where = f"into {self.out_dir}" if record else "not recorded"
+            print(f"scene {self.plan.name}: {self.config.arch}, {self.config.precision}, {where}")
+            print_description({**facts, "warnings": []})
+        for warning in self.warnings:
+            print(f"warning: {warning}", flush=True)
+        # What only the built scene shows is refused before any file is written.
+        self.simulation = build_simulation(scene, self.particles)
+        self.info = run_info(scene, self.particles, self.simulation, git_commit())
+        self.recorders = None
+        if record:
+            if live and self.plan.rerun:
+                reason = start_viewer()
+                if reason is not None:
+                    self.warnings.append(f"--live: {reason}; writing the file only")
+                    print(f"warning: {self.warnings[-1]}", flush=True)
+                    live = False
+            prepare_out_dir(self.out_dir, earlier)
+            write_resolved(scene, self.out_dir / "scene.resolved.toml")
+            self.recorders = open_recorders(self.out_dir, self.info, rerun=self.plan.rerun, hdf5=self.plan.hdf5,
+                                            live=live)
+            add_output(self.simulation, self.recorders, self.plan.interval)
+        if progress:
+            self.simulation.add_callback(ProgressReport(self.plan.stop, self.plan.name), IterationInterval(1))
+        self._closed = False
+
+    @property
+    def at_end(self) -> bool:
+        """Whether the run has reached its stop time or a stop rule ended it."""
+        sim = self.simulation
+        return sim.stop_reason is not None or sim.time >= self.plan.stop - sim.time_tolerance
+
+    def close(self, status: str) -> dict:
+        """End the run with ``status``: callbacks finished, recorders closed, ``run.json`` written (when recording);
+        returns the summary."""
+        if self._closed:
+            raise RuntimeError("this run is closed already")
+        self._closed = True
+        simulation, plan, out_dir = self.simulation, self.plan, self.out_dir
+        try:
+            simulation.finish(status)
+        finally:
+            if self.recorders is not None:
+                self.recorders.close(status)
+        fluid, blocks = (simulation.stage(n) if simulation.has_stage(n) else None for n in ("fluid", "blocks"))
+        summary = {
+            "status": status, "scene": plan.name, "out_dir": str(out_dir), "sim_time_s": simulation.time,
+            "steps": simulation.iteration, "wall_time_s": round(simulation.wall_time, 3),
+            **simulation.summary.summary(), "particle_counts": simulation.counts(),
+            "particle_steps_per_s": simulation.iteration * self.particles.count / max(simulation.wall_time, 1e-9),
+            "neighbor_builds": fluid.neighbor_builds if fluid else 0,
+            "block_neighbor_builds": blocks.neighbor_builds if blocks else 0,
+            "arch": self.config.arch, "precision": self.config.precision, "versions": versions(),
+            "warnings": self.warnings,
+        }
+        if fluid is not None:
+            summary["water"] = water_balance(simulation, self.scene)
+        pickup = {probe.name: probe.results() for probe in simulation.probes if hasattr(probe, "results")}
+        if pickup:
+            summary["block_pickup"] = pickup
+            if self.record and plan.hdf5 and (out_dir / HDF5_FILE_NAME).exists():
+                for name, rows in pickup.items():
+                    write_table(out_dir / HDF5_FILE_NAME, f"blocks/pickup/{name}", rows)
+        if self.record:
+            (out_dir / "run.json").write_text(json.dumps(summary, indent=2) + "\n")
+        return summary
+
+
+def failure_status(exc: BaseException) -> str:
+    """How ``run.json`` names a run ended by ``exc``: the physics ("failed: …"), Ctrl-C, or a defect."""
+    if isinstance(exc, SimulationError):
+        return f"failed: {exc}"
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted"
+    return f"failed: {type(exc).__name__}: {exc}"
+
+
 def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progress: bool = True,
               arch: str = "cpu", precision: str = "f64", threads: int = 0, overwrite: bool = False) -> dict:
     """Run ``scene`` into ``out_dir`` and return the summary written to ``run.json``; an ``out_dir`` holding an
@@ -105,76 +203,21 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
     A ``SimulationError`` (or any other error) ends the run with status "failed: …" (files closed, summary
     written) and is re-raised; Ctrl-C with "interrupted"; a stop rule ends it with status "stopped: …".
     """
-    plan = run_settings(scene)
     max_steps = step_limit()
-    out_dir = Path(out_dir) if out_dir is not None else default_out_dir(plan.name)
-    earlier = earlier_run_files(out_dir, overwrite)
-    config = runtime.init(arch, precision, threads)
-    particles = particle_set(scene)
-    facts = describe(scene, particles)
-    warnings = list(facts["warnings"])
-    if config.fell_back:
-        warnings.insert(0, f"--arch {arch} is not available here: running on {config.arch}")
-    if progress:
-        print(f"scene {plan.name}: {config.arch}, {config.precision}, into {out_dir}")
-        print_description({**facts, "warnings": []})
-    for warning in warnings:
-        print(f"warning: {warning}", flush=True)
-    simulation = build_simulation(scene, particles)  # what only the built scene shows is refused before any file
-    if live and plan.rerun:
-        reason = start_viewer()
-        if reason is not None:
-            warnings.append(f"--live: {reason}; writing the file only")
-            print(f"warning: {warnings[-1]}", flush=True)
-            live = False
-    prepare_out_dir(out_dir, earlier)
-    write_resolved(scene, out_dir / "scene.resolved.toml")
-    recorders = open_recorders(out_dir, run_info(scene, particles, simulation, git_commit()),
-                               rerun=plan.rerun, hdf5=plan.hdf5, live=live)
-    add_output(simulation, recorders, plan.interval)
-    if progress:
-        simulation.add_callback(ProgressReport(plan.stop, plan.name), IterationInterval(1))
-    status, error = "completed", None
+    run = RecordedRun(scene, out_dir, live=live, announce=progress, progress=progress, arch=arch,
+                      precision=precision, threads=threads, overwrite=overwrite)
+    simulation = run.simulation
+    status = "completed"
     try:
         simulation.run(max_steps=max_steps)
         if simulation.stop_reason is not None:
             status = f"stopped: {simulation.stop_reason}"
-        elif max_steps is not None and simulation.iteration >= max_steps and simulation.time < plan.stop:
+        elif not run.at_end:
             status = f"stopped: {MAX_STEPS_ENV}={max_steps} steps reached"
-    except SimulationError as exc:
-        status, error = f"failed: {exc}", exc
-    except KeyboardInterrupt as exc:
-        status, error = "interrupted", exc
-    except Exception as exc:  # a defect, not the physics: the files still close and say so, then it propagates
-        status, error = f"failed: {type(exc).__name__}: {exc}", exc
-    finally:
-        try:
-            simulation.finish(status)
-        finally:
-            recorders.close(status)
-        fluid, blocks = (simulation.stage(n) if simulation.has_stage(n) else None for n in ("fluid", "blocks"))
-        summary = {
-            "status": status, "scene": plan.name, "out_dir": str(out_dir), "sim_time_s": simulation.time,
-            "steps": simulation.iteration, "wall_time_s": round(simulation.wall_time, 3),
-            **simulation.summary.summary(), "particle_counts": simulation.counts(),
-            "particle_steps_per_s": simulation.iteration * particles.count / max(simulation.wall_time, 1e-9),
-            "neighbor_builds": fluid.neighbor_builds if fluid else 0,
-            "block_neighbor_builds": blocks.neighbor_builds if blocks else 0,
-            "arch": config.arch, "precision": config.precision, "versions": versions(),
-            "warnings": warnings,
-        }
-        if fluid is not None:
-            summary["water"] = water_balance(simulation, scene)
-        pickup = {probe.name: probe.results() for probe in simulation.probes if hasattr(probe, "results")}
-        if pickup:
-            summary["block_pickup"] = pickup
-            if plan.hdf5 and (out_dir / HDF5_FILE_NAME).exists():
-                for name, rows in pickup.items():
-                    write_table(out_dir / HDF5_FILE_NAME, f"blocks/pickup/{name}", rows)
-        (out_dir / "run.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if error is not None:
-        raise error
-    return summary
+    except BaseException as exc:  # the files still close and say so, then it propagates
+        run.close(failure_status(exc))
+        raise
+    return run.close(status)
 
 
 def water_balance(simulation, scene) -> dict:

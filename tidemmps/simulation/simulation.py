@@ -147,12 +147,17 @@ class Simulation:
             view.update(stage.step_view())
         return view
 
-    def snapshot(self) -> Snapshot:
-        """The output frame now: every stage's part (one device-to-host copy each), the probes, the new events."""
+    def state(self) -> Snapshot:
+        """Every stage's part of a frame now (one device-to-host copy each), without probes or events: what a window
+        draws between output frames, leaving the probes' state to the recorded frames."""
         parts: dict[str, object] = {}
         for stage in self.stages:
             parts.update(stage.frame())
-        snap = Snapshot(self.iteration, self.time, **parts)
+        return Snapshot(self.iteration, self.time, **parts)
+
+    def snapshot(self) -> Snapshot:
+        """The output frame now: every stage's part (``state``), the probes, the new events."""
+        snap = self.state()
         values = {p.name: np.asarray(p.measure(snap), dtype=np.float64) for p in self.probes}
         events = tuple(event for p in self.probes for event in p.take_events())
         return replace(snap, probes=values, events=events)
