@@ -82,7 +82,12 @@ class WallPolygon(_Polygon):
 class WallPolyline(SceneModel):
     """``[[wall]] kind = "polyline"``: a wall along a line; the solid lies on the right of the direction of travel."""
 
-    kind: Literal["polyline"] = Field("polyline", description="Wall shape.")
+    kind: Literal["polyline"] = Field(
+        "polyline",
+        description="Wall shape: a line, solid on its right-hand side when walking from the first point to the last "
+        "(x to the right, z up), as deep as its particle layers need; a tank is drawn down its left side, along the "
+        "floor and up its right side: [[0, H], [0, 0], [L, 0], [L, H]].",
+    )
     points: list[Point] = Field(
         min_length=2, description="Vertices [[x, z], ...] [m]; at least 2, thickness automatic."
     )

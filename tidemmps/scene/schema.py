@@ -449,7 +449,8 @@ def _constraint_text(field) -> str:
 def _rows(table: str, model: type[SceneModel]) -> list[str]:
     rows = []
     for key, field in model.model_fields.items():
-        if table_model(field.annotation) is not None or key in LIST_VARIANTS or key in PLAIN_LISTS:
+        scene_list = model is Scene and (key in LIST_VARIANTS or key in PLAIN_LISTS)  # listed as tables of their own
+        if table_model(field.annotation) is not None or scene_list:
             continue
         cells = [table, f"`{key}`", _type_name(field.annotation), _default_text(key, field), _constraint_text(field)]
         cells.append((field.description or "").replace("|", "\\|"))
