@@ -56,7 +56,9 @@ def command(args) -> int:
         summary = player.play()
     finally:
         player_canvas.close()
+    cost = player.costs()
     print(f"{summary['status']}: {summary['steps']} steps, {summary['sim_time_s']:.4g} s simulated; "
-          f"{player.frames} frames drawn, drawing {100 * player.draw_share():.1f} % of the stepping time"
+          f"{player.frames} frames drawn; after the first frame {1000 * cost['step_s']:.1f} ms per step, drawing "
+          f"{1000 * cost['draw_s_per_frame']:.1f} ms per frame = {100 * cost['draw_share']:.1f} % of the stepping"
           + (f"; recording in {summary['out_dir']}" if not args.no_record else ""))
     return 0

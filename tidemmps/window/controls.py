@@ -1,7 +1,7 @@
 """The window's keys and clicks, as a small state machine that the player reads each frame.
 
 Keys: space pause/resume, ``.`` one step (and pause), ``+``/``-`` double/halve the steps per frame, ``c`` the next
-colour field, ``r`` restart, ``s`` save a PNG, ``q`` (or Escape) quit. A click selects the block under the cursor,
+colour field, ``h`` the key help on or off, ``r`` restart, ``s`` save a PNG, ``q`` (or Escape) quit. A click selects the block under the cursor,
 else the particle nearest to it within two particle spacings, else clears the selection.
 """
 
@@ -31,6 +31,7 @@ class Controls:
     color_field: str = "pressure"
     selected_block: int | None = None
     selected_particle: int | None = None
+    show_help: bool = False
     requests: set[str] = field(default_factory=set)  # "restart", "save", "quit": the player takes them
     _single_steps: int = 0
 
@@ -47,6 +48,8 @@ class Controls:
         elif name == "c":
             names = list(FIELDS)
             self.color_field = names[(names.index(self.color_field) + 1) % len(names)]
+        elif name == "h":
+            self.show_help = not self.show_help
         elif name == "r":
             self.requests.add("restart")
         elif name == "s":

@@ -39,6 +39,8 @@ WORLD_AREA = (0.0, 0.9, 0.0, 0.9)  # the world view; the top strip has the statu
 COLOR_BAR = (0.925, 0.945, 0.12, 0.78)  # (u0, u1, v0, v1)
 BOUNDS_MARGIN = 0.03  # of the larger side of the view, around it
 FIELDS = {"pressure": "Pa", "speed": "m/s"}
+KEY_HELP = ("space pause   . one step   +/- steps per frame   c colour   h keys   r restart   s save PNG   q quit   "
+            "click: select a block or a particle")
 ZOOM_ROOM = 0.3  # [m] at least this much around the blocks when the view zooms onto them
 ZOOM_SHARE = 1.0 / 3.0  # the view zooms onto the blocks when that region is below this share of the domain length
 WALL_RADIUS_SPACINGS = 0.35  # walls drawn smaller than the water, so that they read as a boundary
@@ -240,28 +242,29 @@ def add_color_bar(picture: Picture, layout: Layout, field_name: str) -> None:
     picture.triangles.append(Triangles(np.vstack([a, a]), np.vstack([b, c]), np.vstack([c, d]),
                                        np.concatenate([colors, colors])))
     scale, units = layout.scales[field_name], FIELDS[field_name]
-    picture.texts.append(Text(f"{field_name} [{units}]", (u0 - 0.03, v1 + 0.06), 14))
-    for fraction in (1.0, 0.5, 0.0):
-        picture.texts.append(Text(f"{fraction * scale:.4g}", (u1 + 0.005, v0 + fraction * (v1 - v0) + 0.012), 13))
+    picture.texts.append(Text(f"{field_name} [{units}]: 0 (bottom) to {scale:.4g} (top)", (u0 - 0.105, v1 + 0.05),
+                              13))
 
 
 def add_text(picture: Picture, layout: Layout, frame: Snapshot, controls, status: list[str]) -> None:
-    lines = list(status)
-    lines.append("space pause   . step   +/- steps per frame   c colour   r restart   s save PNG   q quit   "
-                 "click: select a block or a particle")
-    y = 0.99
-    for k, line in enumerate(lines):
-        picture.texts.append(Text(line, (0.01, y), 15 if k == 0 else 13, TEXT_COLOR if k == 0 else DIM_TEXT_COLOR))
-        y -= 0.03
+    """The status line; the key help when asked for (h) or paused; the glyph legend with blocks; the selection.
+
+    Each text is one ti.GUI call of ~1.5 ms whatever its length, the largest part of drawing a frame: few, long
+    lines."""
+    lines = [Text(line, (0.01, 0.99), 15) for line in status]
+    if controls.show_help or controls.paused:
+        lines.append(Text(KEY_HELP, (0.01, 0.0), 13, DIM_TEXT_COLOR))
     if layout.info.blocks and layout.force_scale > 0:
-        picture.texts.append(Text(
+        lines.append(Text(
             f"arrows from block centroids, 1 cm per {0.01 / layout.force_scale:.3g} N/m: cyan the water's force "
             f"(alpha_b x pressure + drag), red the contacts; orange arc the torque, 90 deg per "
-            f"{torque_reference(layout):.3g} N m/m", (0.01, y), 13, DIM_TEXT_COLOR))
-        y -= 0.03
-    for line in selection_lines(layout, frame, controls):
-        picture.texts.append(Text(line, (0.01, y), 13, SELECTED_COLOR))
-        y -= 0.025
+            f"{torque_reference(layout):.3g} N m/m", (0.01, 0.0), 13, DIM_TEXT_COLOR))
+    lines += [Text(line, (0.01, 0.0), 13, SELECTED_COLOR) for line in selection_lines(layout, frame, controls)]
+    y = 0.99
+    for text in lines:
+        text.pos = (text.pos[0], y)
+        y -= 0.03 if text.size > 13 else 0.026
+    picture.texts.extend(lines)
 
 
 def torque_reference(layout: Layout) -> float:

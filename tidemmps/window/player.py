@@ -35,9 +35,11 @@ class Player:
         self.frames = 0
         self.saved: list[Path] = []
         self.summaries: list[dict] = []
-        self.draw_seconds = 0.0  # composing and drawing (not the PNG writes)
-        self.step_seconds = 0.0
-        self.steps = 0
+        # Costs after the first frame (which compiles kernels and loads fonts): drawing (the frame's state, composing,
+        # drawing; not the PNG writes), stepping.
+        self.draw_seconds = self.step_seconds = 0.0
+        self.timed_frames = self.steps = 0
+        self._last_draw = 0.0
         self._open_run(steps_per_frame)
 
     def _open_run(self, steps_per_frame: int, controls: Controls | None = None) -> None:
@@ -92,8 +94,9 @@ class Player:
                 failure = exc
             done = self.run.simulation.iteration - first
             elapsed = wallclock.perf_counter() - start
-            self.step_seconds += elapsed
-            self.steps += done
+            if self.frames:
+                self.step_seconds += elapsed
+                self.steps += done
             self._rate = done / elapsed if elapsed > 0 else 0.0
         self.draw()
         if failure is not None:
@@ -113,7 +116,10 @@ class Player:
         self.state = self.run.simulation.state()
         picture = compose(self.layout, self.state, self.controls, self.status_lines())
         self.canvas.draw(picture)
-        self.draw_seconds += wallclock.perf_counter() - start
+        self._last_draw = wallclock.perf_counter() - start
+        if self.frames:
+            self.draw_seconds += self._last_draw
+            self.timed_frames += 1
         self.frames += 1
         path = self.frame_dir / FRAME_FILE.format(self.frames) if self.frame_dir is not None else None
         self.canvas.show(path)
@@ -121,23 +127,20 @@ class Player:
     def save(self) -> None:
         """The frame just drawn, again, to ``save_dir/play_NNNN.png`` (s)."""
         path = self.save_dir / SAVED_FILE.format(len(self.saved) + 1)
-        self.frames -= 1
-        start = self.draw_seconds
-        self.state = self.run.simulation.state()
         self.canvas.draw(compose(self.layout, self.state, self.controls, self.status_lines()))
-        self.draw_seconds = start
-        self.frames += 1
         self.canvas.show(path)
         self.saved.append(path)
 
     def status_lines(self) -> list[str]:
+        """The status line: time, step, rate, steps per frame, state, colour field, and what drawing costs."""
         sim, c = self.run.simulation, self.controls
         state = "finished" if self.run.at_end else ("paused" if c.paused else "running")
-        draw_ms = 1000 * self.draw_seconds / self.frames if self.frames else 0.0
-        step_ms = 1000 * self.step_seconds / self.steps if self.steps else 0.0
-        return [f"{self.run.plan.name}   t = {sim.time:.4f} s   step {sim.iteration}   {self._rate:.0f} steps/s   "
-                f"{c.steps_per_frame} steps/frame   {state}   colour: {c.color_field}",
-                f"step {step_ms:.1f} ms   drawing {draw_ms:.1f} ms per frame"]
+        draw_ms = 1000 * self._last_draw
+        step_ms = 1000 / self._rate if self._rate > 0 else 0.0
+        share = draw_ms / (c.steps_per_frame * step_ms) if step_ms > 0 else 0.0
+        return [f"{self.run.plan.name}   t = {sim.time:.4f} s   step {sim.iteration}   {self._rate:.0f} steps/s "
+                f"({step_ms:.1f} ms)   {c.steps_per_frame} steps/frame   {state}   colour: {c.color_field}   "
+                f"drawing {draw_ms:.1f} ms/frame ({100 * share:.0f} % of its steps)   h: keys"]
 
     # --- the whole play ---------------------------------------------------------------------------------------
     def play(self) -> dict:
@@ -159,6 +162,10 @@ class Player:
         self.summaries.append(summary)
         return summary
 
-    def draw_share(self) -> float:
-        """Drawing time over stepping time so far, per frame's steps (0 before any step)."""
-        return self.draw_seconds / self.step_seconds if self.step_seconds > 0 else 0.0
+    def costs(self) -> dict[str, float]:
+        """Mean drawing time per frame and stepping time per step [s] after the first frame, and their ratio per
+        frame's steps (what drawing adds to the stepping)."""
+        draw = self.draw_seconds / self.timed_frames if self.timed_frames else 0.0
+        step = self.step_seconds / self.steps if self.steps else 0.0
+        share = self.draw_seconds / self.step_seconds if self.step_seconds > 0 else 0.0
+        return {"draw_s_per_frame": draw, "step_s": step, "draw_share": share}
