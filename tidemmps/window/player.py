@@ -98,7 +98,7 @@ class Player:
                 self.step_seconds += elapsed
                 self.steps += done
             self._rate = done / elapsed if elapsed > 0 else 0.0
-        self.draw()
+        self.draw(timed=bool(steps))
         if failure is not None:
             raise failure
         if c.take("save"):
@@ -111,13 +111,14 @@ class Player:
             c.paused = True
         return None
 
-    def draw(self) -> None:
+    def draw(self, timed: bool = True) -> None:
+        """The frame now; ``timed``: it follows steps, so its cost counts in ``costs`` (paused frames do not)."""
         start = wallclock.perf_counter()
         self.state = self.run.simulation.state()
         picture = compose(self.layout, self.state, self.controls, self.status_lines())
         self.canvas.draw(picture)
         self._last_draw = wallclock.perf_counter() - start
-        if self.frames:
+        if self.frames and timed:
             self.draw_seconds += self._last_draw
             self.timed_frames += 1
         self.frames += 1
@@ -163,8 +164,8 @@ class Player:
         return summary
 
     def costs(self) -> dict[str, float]:
-        """Mean drawing time per frame and stepping time per step [s] after the first frame, and their ratio per
-        frame's steps (what drawing adds to the stepping)."""
+        """Mean drawing time per frame and stepping time per step [s] after the first frame, over the frames that
+        followed steps, and their ratio (what drawing adds to the stepping)."""
         draw = self.draw_seconds / self.timed_frames if self.timed_frames else 0.0
         step = self.step_seconds / self.steps if self.steps else 0.0
         share = self.draw_seconds / self.step_seconds if self.step_seconds > 0 else 0.0
