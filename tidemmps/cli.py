@@ -63,6 +63,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--live", action="store_true", help="also stream to a rerun viewer on 127.0.0.1:9876, starting "
                      "one if none listens and there is a display")
     run.add_argument("--quiet", action="store_true", help="no progress output")
+    run.add_argument("--resume", type=Path, metavar="RUN", help="continue the run in folder RUN from its last "
+                     "checkpoint (appends to its files; --set only the keys tidemmps.commands.resume allows)")
     play = _command(sub, "play", help="run a scene in a window that can pause, step and probe it (records like "
                           "run)")
     _scene_arguments(play, optional=True)
@@ -159,6 +161,10 @@ def main(argv: list[str] | None = None) -> int:
     except TidemmpsError as exc:
         print(f"tidemmps: {exc}", file=sys.stderr)
         return exc.exit_status
+    except KeyboardInterrupt:  # a second Ctrl-C: the run closed its files on the way out
+        print("tidemmps: stopped at once (interrupted again); the files written so far are closed and readable",
+              file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

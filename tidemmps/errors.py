@@ -6,6 +6,21 @@
 
 from __future__ import annotations
 
+import unicodedata
+
+# Characters a one-line message must not print raw: controls (newline, carriage return, escape), line and paragraph
+# separators, format characters (bidirectional overrides) and lone surrogates (undecodable bytes of an argument).
+_UNPRINTABLE = ("Cc", "Cf", "Zl", "Zp", "Cs")
+
+
+def printable(text: str) -> str:
+    """``text`` with every control, separator, format or surrogate character written as its escape (``\\n``,
+    ``\\u2028``), so that a message stays one line whatever a scene file or ``--set`` put in a key or name."""
+    if text.isprintable():
+        return text
+    return "".join(char.encode("unicode_escape", "backslashreplace").decode("ascii")
+                   if unicodedata.category(char) in _UNPRINTABLE else char for char in text)
+
 
 class TidemmpsError(Exception):
     """Base of every error that the command line reports as one line, without a traceback."""
@@ -20,11 +35,26 @@ class SceneError(TidemmpsError):
 
     def __init__(self, file: str, key: str, message: str):
         self.file, self.key, self.message = str(file), key, message
-        where = f"{self.file}: {key}" if key else self.file
-        super().__init__(f"{where}: {message}")
+        where = f"{printable(self.file)}: {printable(key)}" if key else printable(self.file)
+        super().__init__(f"{where}: {printable(message)}")
 
 
 class SimulationError(TidemmpsError):
     """A run that had to stop: NaN, particles escaping, solver divergence, unphysical state."""
 
     exit_status = 3
+
+
+class OutputError(TidemmpsError):
+    """A run whose files could not be written (disk full, folder gone): stopped, what was written kept."""
+
+    exit_status = 3
+
+
+class RunInterrupted(TidemmpsError):
+    """A run stopped by Ctrl-C or SIGTERM after writing a checkpoint and closing its files; the message says how to
+    resume. Exit status 128 + the signal number (130 for SIGINT, 143 for SIGTERM)."""
+
+    def __init__(self, message: str, exit_status: int = 130):
+        super().__init__(message)
+        self.exit_status = exit_status

@@ -54,6 +54,21 @@ _active: ActiveRuntime | None = None
 LIGHT_LOOPS_SERIAL = True
 
 
+# Builders of the module-level Taichi types that hold ``float`` (a struct of constants, a func's accumulator): a type
+# is cooked when it is built, with the default float of that moment (f32 before ti.init), so each is built again after
+# every init and follows the run's precision whatever the import order (a checkpoint's unpickling imports modules
+# before init).
+_TYPE_BUILDERS: list = []
+
+
+def float_types(build):
+    """Register ``build()``, which (re)binds a module's Taichi types that hold ``float``; it runs now and after every
+    ``init``. Used as a decorator on a module-level function."""
+    _TYPE_BUILDERS.append(build)
+    build()
+    return build
+
+
 def default_cache_dir() -> Path:
     """Offline kernel cache: ``$TIDEMMPS_CACHE`` or ``~/.cache/tidemmps/ticache``."""
     env = os.environ.get("TIDEMMPS_CACHE")
@@ -91,6 +106,8 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int = 0, debug: boo
     quiet = contextlib.nullcontext() if verbose() else contextlib.redirect_stdout(io.StringIO())
     with quiet:  # "[Taichi] Starting on arch=..." is a plain print
         ti.init(**kwargs)
+    for build in _TYPE_BUILDERS:
+        build()
     started = ti.lang.impl.current_cfg().arch
     running = "cpu" if started == ti._lib.core.host_arch() else ti._lib.core.arch_name(started)
     LIGHT_LOOPS_SERIAL = running == "cpu"

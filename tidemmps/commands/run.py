@@ -1,6 +1,9 @@
-"""``tidemmps run [SCENE]``: a recorded run — output folder, resolved scene, recorders, the loop, ``run.json``.
+"""``tidemmps run [SCENE]``: a recorded run — output folder, resolved scene, recorders, the loop, ``run.json``;
+``tidemmps run --resume RUN``: the same run continued from its last checkpoint.
 
-Whatever happens, every file the run opened is closed and readable, and ``run.json`` states how it ended.
+Whatever happens, every file the run opened is closed and readable, and ``run.json`` states how it ended. Ctrl-C or
+SIGTERM ends the current step, writes a checkpoint, closes the files and says how to resume; a second one stops at
+once (files closed, no checkpoint).
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ import json
 import os
 import platform
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,11 +21,12 @@ import numpy as np
 from tidemmps import runtime
 from tidemmps.commands.check import print_description
 from tidemmps.diagnostics.probes.block_pickup import format_results
-from tidemmps.errors import SceneError, SimulationError
+from tidemmps.errors import OutputError, RunInterrupted, SceneError, SimulationError
 from tidemmps.recorders import HDF5_FILE_NAME, RERUN_FILE_NAME, open_recorders
 from tidemmps.recorders.hdf5 import write_table
 from tidemmps.recorders.live_viewer import start_viewer
 from tidemmps.scene import load_scene, scene_path, write_resolved
+from tidemmps.scene.loader import resolved_toml
 from tidemmps.scene.build import build_simulation
 from tidemmps.scene.describe import describe
 from tidemmps.scene.geometry import particle_set
@@ -29,10 +34,14 @@ from tidemmps.scene.run_info import run_info
 from tidemmps.scene.settings import run_settings
 from tidemmps.scene.waves import maker_period
 from tidemmps.simulation import IterationInterval, ProgressReport, add_output
+from tidemmps.simulation import checkpoint as checkpoints
+from tidemmps.simulation.interrupts import EXIT_STATUS, Interrupts
+from tidemmps.simulation.schedules import TimeReached
 from tidemmps.version import __version__
 
 RECORDINGS = Path("recordings")
-RUN_FILES = ("run.json", HDF5_FILE_NAME, RERUN_FILE_NAME, "scene.resolved.toml")  # what a run writes
+# What a run writes.
+RUN_FILES = ("run.json", HDF5_FILE_NAME, RERUN_FILE_NAME, "scene.resolved.toml", checkpoints.CHECKPOINT_FILE)
 # Tries a command as written, in a few steps (the docs-examples test): a run ends, "stopped", after this many steps.
 MAX_STEPS_ENV = "TIDEMMPS_MAX_STEPS"
 
@@ -90,11 +99,28 @@ def earlier_run_files(out_dir: Path, overwrite: bool) -> list[Path]:
     return earlier
 
 
+def check_writable(out_dir: Path) -> None:
+    """Refuse (SceneError on ``--out``, exit 2) a folder that cannot be created or written, before anything runs."""
+    existing = Path(out_dir)
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise SceneError(str(out_dir), "--out", f"cannot be a folder: {existing} is a file")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise SceneError(str(out_dir), "--out", f"cannot write in {existing} (permission denied)")
+
+
 def prepare_out_dir(out_dir: Path, earlier: list[Path]) -> None:
     """Create ``out_dir``, removing the ``earlier`` run's files (those of ``earlier_run_files``; nothing else)."""
-    for path in earlier:
-        path.unlink(missing_ok=True)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        probe = out_dir / ".tidemmps-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+        for path in earlier:
+            path.unlink(missing_ok=True)
+    except OSError as exc:
+        raise SceneError(str(out_dir), "--out", f"cannot write here ({exc.strerror or exc})") from None
 
 
 class RecordedRun:
@@ -108,10 +134,14 @@ class RecordedRun:
 
     def __init__(self, scene, out_dir: Path | None = None, *, live: bool = False, announce: bool = True,
                  progress: bool = True, arch: str = "cpu", precision: str = "f64", threads: int = 0,
-                 overwrite: bool = False, record: bool = True):
+                 overwrite: bool = False, record: bool = True, resume: dict | None = None):
         self.scene, self.plan, self.record = scene, run_settings(scene), record
         self.out_dir = (Path(out_dir) if out_dir is not None else default_out_dir(self.plan.name)) if record else None
-        earlier = earlier_run_files(self.out_dir, overwrite) if record else []
+        self.resumed_from = resume["time"] if resume is not None else None
+        earlier = earlier_run_files(self.out_dir, overwrite) if record and resume is None else []
+        if record:
+            check_writable(self.out_dir)
+        self.threads = threads
         self.config = runtime.init(arch, precision, threads)
         self.particles = particle_set(scene)
         facts = describe(scene, self.particles)
@@ -120,6 +150,8 @@ class RecordedRun:
             self.warnings.insert(0, f"--arch {arch} is not available here: running on {self.config.arch}")
         if announce:
             where = f"into {self.out_dir}" if record else "not recorded"
+            if resume is not None:
+                where = f"resumed at t = {resume['time']:.6g} s (step {resume['step']}) in {self.out_dir}"
             print(f"scene {self.plan.name}: {self.config.arch}, {self.config.precision}, {where}")
             print_description({**facts, "warnings": []})
         for warning in self.warnings:
@@ -135,20 +167,53 @@ class RecordedRun:
                     self.warnings.append(f"--live: {reason}; writing the file only")
                     print(f"warning: {self.warnings[-1]}", flush=True)
                     live = False
-            prepare_out_dir(self.out_dir, earlier)
-            write_resolved(scene, self.out_dir / "scene.resolved.toml")
-            self.recorders = open_recorders(self.out_dir, self.info, rerun=self.plan.rerun, hdf5=self.plan.hdf5,
-                                            live=live)
-            add_output(self.simulation, self.recorders, self.plan.interval)
+            if resume is None:
+                prepare_out_dir(self.out_dir, earlier)
+                write_resolved(scene, self.out_dir / "scene.resolved.toml")
+            try:
+                self.recorders = open_recorders(self.out_dir, self.info, rerun=self.plan.rerun, hdf5=self.plan.hdf5,
+                                                live=live, resume=None if resume is None else resume["recorders"])
+            except OSError as exc:
+                raise SceneError(str(self.out_dir), "--out", f"cannot write the run's files ({exc})") from None
+            self.statistics = add_output(self.simulation, self.recorders, self.plan.interval)
+            if scene.output.checkpoint_interval > 0:
+                self.simulation.add_callback(PeriodicCheckpoint(self), TimeReached(scene.output.checkpoint_interval))
         if progress:
             self.simulation.add_callback(ProgressReport(self.plan.stop, self.plan.name), IterationInterval(1))
+        if resume is not None:
+            checkpoints.restore_simulation(self.simulation, resume["state"])
+        self.last_checkpoint: float | None = self.resumed_from
         self._closed = False
+
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.out_dir / checkpoints.CHECKPOINT_FILE
+
+    def write_checkpoint(self) -> None:
+        """The full state now, and where every recorder stands, to ``checkpoint.pkl`` (atomically); a resumed run
+        continues from here bit for bit (same build, threads and precision)."""
+        if not self.record:
+            return
+        sim = self.simulation
+        self.statistics.flush()
+        payload = {
+            "format": checkpoints.FORMAT, "package_version": __version__, "scene_text": resolved_toml(self.scene),
+            "time": sim.time, "step": sim.iteration, "threads": self.threads, "precision": self.config.precision,
+            "arch": self.config.arch, "recorders": self.recorders.mark(),
+            "state": checkpoints.capture_simulation(sim),
+        }
+        checkpoints.write_atomically(self.checkpoint_path, payload)
+        self.last_checkpoint = sim.time
 
     @property
     def at_end(self) -> bool:
         """Whether the run has reached its stop time or a stop rule ended it."""
         sim = self.simulation
         return sim.stop_reason is not None or sim.time >= self.plan.stop - sim.time_tolerance
+
+    def fail(self, exc: BaseException) -> dict:
+        """``close`` with the status that names ``exc`` (``failure_status``)."""
+        return self.close(failure_status(exc))
 
     def close(self, status: str) -> dict:
         """End the run with ``status``: callbacks finished, recorders closed, ``run.json`` written (when recording);
@@ -161,7 +226,10 @@ class RecordedRun:
             simulation.finish(status)
         finally:
             if self.recorders is not None:
-                self.recorders.close(status)
+                try:
+                    self.recorders.close(status)
+                except OSError as exc:  # a full disk: what was written stays; say so and go on to run.json
+                    print(f"warning: closing the run's files: {exc}", file=sys.stderr)
         fluid, blocks = (simulation.stage(n) if simulation.has_stage(n) else None for n in ("fluid", "blocks"))
         summary = {
             "status": status, "scene": plan.name, "out_dir": str(out_dir), "sim_time_s": simulation.time,
@@ -170,9 +238,13 @@ class RecordedRun:
             "particle_steps_per_s": simulation.iteration * self.particles.count / max(simulation.wall_time, 1e-9),
             "neighbor_builds": fluid.neighbor_builds if fluid else 0,
             "block_neighbor_builds": blocks.neighbor_builds if blocks else 0,
-            "arch": self.config.arch, "precision": self.config.precision, "versions": versions(),
-            "warnings": self.warnings,
+            "arch": self.config.arch, "precision": self.config.precision, "threads": self.threads,
+            "versions": versions(), "warnings": self.warnings,
         }
+        if self.last_checkpoint is not None:
+            summary["checkpoint"] = {"file": str(self.checkpoint_path), "time_s": self.last_checkpoint}
+        if self.resumed_from is not None:
+            summary["resumed_from_s"] = self.resumed_from
         if fluid is not None:
             summary["water"] = water_balance(simulation, self.scene)
         pickup = {probe.name: probe.results() for probe in simulation.probes if hasattr(probe, "results")}
@@ -182,7 +254,10 @@ class RecordedRun:
                 for name, rows in pickup.items():
                     write_table(out_dir / HDF5_FILE_NAME, f"blocks/pickup/{name}", rows)
         if self.record:
-            (out_dir / "run.json").write_text(json.dumps(summary, indent=2) + "\n")
+            try:
+                (out_dir / "run.json").write_text(json.dumps(summary, indent=2) + "\n")
+            except OSError as exc:
+                print(f"warning: could not write {out_dir / 'run.json'}: {exc}", file=sys.stderr)
         return summary
 
 
@@ -195,29 +270,58 @@ def failure_status(exc: BaseException) -> str:
     return f"failed: {type(exc).__name__}: {exc}"
 
 
+class PeriodicCheckpoint:
+    """Writes the run's checkpoint (``output.checkpoint_interval``; scheduled with ``TimeReached``, so the steps
+    stay as they are)."""
+
+    checkpoint_skip = True
+
+    def __init__(self, run: RecordedRun):
+        self.run = run
+
+    def __call__(self, sim) -> None:
+        self.run.write_checkpoint()
+
+
 def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progress: bool = True,
-              arch: str = "cpu", precision: str = "f64", threads: int = 0, overwrite: bool = False) -> dict:
+              arch: str = "cpu", precision: str = "f64", threads: int = 0, overwrite: bool = False,
+              resume: dict | None = None) -> dict:
     """Run ``scene`` into ``out_dir`` and return the summary written to ``run.json``; an ``out_dir`` holding an
-    earlier run is refused unless ``overwrite``.
+    earlier run is refused unless ``overwrite``; ``resume``: a checkpoint of this run in ``out_dir`` to continue.
 
     A ``SimulationError`` (or any other error) ends the run with status "failed: …" (files closed, summary
-    written) and is re-raised; Ctrl-C with "interrupted"; a stop rule ends it with status "stopped: …".
+    written, the last checkpoint kept) and is re-raised; a stop rule ends it with status "stopped: …". The first
+    Ctrl-C or SIGTERM ends it after the current step with a checkpoint, status "interrupted: …" and
+    ``RunInterrupted``; a second one at once ("interrupted", ``KeyboardInterrupt``).
     """
     max_steps = step_limit()
     run = RecordedRun(scene, out_dir, live=live, announce=progress, progress=progress, arch=arch,
-                      precision=precision, threads=threads, overwrite=overwrite)
+                      precision=precision, threads=threads, overwrite=overwrite, resume=resume)
     simulation = run.simulation
     status = "completed"
     try:
-        simulation.run(max_steps=max_steps)
-        if simulation.stop_reason is not None:
-            status = f"stopped: {simulation.stop_reason}"
-        elif not run.at_end:
-            status = f"stopped: {MAX_STEPS_ENV}={max_steps} steps reached"
+        with Interrupts(simulation) as interrupts:
+            simulation.run(max_steps=max_steps)
+            if interrupts.received is not None:
+                run.write_checkpoint()
+                status = (f"interrupted by {interrupts.name} at t = {simulation.time:.6g} s (step "
+                          f"{simulation.iteration}); resume with: tidemmps run --resume {run.out_dir}")
+            elif simulation.stop_reason is not None:
+                status = f"stopped: {simulation.stop_reason}"
+            elif not run.at_end:
+                status = f"stopped: {MAX_STEPS_ENV}={max_steps} steps reached"
+            if run.scene.output.checkpoint_interval > 0 and interrupts.received is None:
+                run.write_checkpoint()  # the last state: --resume with a later time.stop runs it further
+    except OSError as exc:  # the output, not the physics: stop, keep what was written
+        run.fail(exc)
+        raise OutputError(f"{run.out_dir}: cannot write the run's files ({exc}); what was written is kept") from None
     except BaseException as exc:  # the files still close and say so, then it propagates
-        run.close(failure_status(exc))
+        run.fail(exc)
         raise
-    return run.close(status)
+    summary = run.close(status)
+    if interrupts.received is not None:
+        raise RunInterrupted(status, EXIT_STATUS[interrupts.received])
+    return summary
 
 
 def water_balance(simulation, scene) -> dict:
@@ -242,9 +346,19 @@ def water_balance(simulation, scene) -> dict:
 
 
 def command(args) -> int:
-    scene = load_scene(scene_path(args.scene), args.overrides)
-    summary = run_scene(scene, args.out, live=args.live, progress=not args.quiet, arch=args.arch,
-                        precision=args.precision, threads=args.threads, overwrite=args.overwrite)
+    if args.resume is not None:
+        from tidemmps.commands.resume import load_resume
+
+        if args.scene is not None or args.out is not None or args.overwrite:
+            raise SceneError("command line", "--resume", "takes the run folder only: its scene, output folder and "
+                             "files are the run's own (no SCENE, --out or --overwrite)")
+        scene, payload = load_resume(args.resume, args.overrides, args.threads, args.precision)
+        summary = run_scene(scene, args.resume, live=args.live, progress=not args.quiet, arch=args.arch,
+                            precision=args.precision, threads=args.threads, resume=payload)
+    else:
+        scene = load_scene(scene_path(args.scene), args.overrides)
+        summary = run_scene(scene, args.out, live=args.live, progress=not args.quiet, arch=args.arch,
+                            precision=args.precision, threads=args.threads, overwrite=args.overwrite)
     for rows in summary.get("block_pickup", {}).values():
         print(format_results(rows))
     water = summary.get("water")

@@ -142,7 +142,10 @@ def _host(field) -> np.ndarray:
     return field.to_numpy().astype(np.float64)
 
 
-Nearest = ti.types.struct(r2=float, index=ti.i32)
+@runtime.float_types
+def _types() -> None:
+    global Nearest
+    Nearest = ti.types.struct(r2=float, index=ti.i32)
 
 
 @ti.func

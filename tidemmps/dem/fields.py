@@ -11,24 +11,30 @@ from __future__ import annotations
 
 import taichi as ti
 
+from tidemmps import runtime
+
 HISTORY_SLOTS = 8       # contacts one block particle can hold at once (on a lattice: at most ~4)
 CANDIDATE_SLOTS = 24    # particles of other blocks / supports within the list radius of one block particle
 # Below this many block particles the per-particle loops run on one thread on CPU: a parallel launch costs more.
 SERIAL_PARTICLE_LIMIT = 4096
 
-DEMConstants = ti.types.struct(
-    d0=float,            # particle (contact) diameter [m]
-    gravity=ti.types.vector(2, float),  # [m/s²]
-    alpha_kn=float, alpha_cn=float, alpha_ks=float, alpha_cs=float,  # [-]
-    reference_dt=float,  # Δt_ref of the spring/dashpot formulas [s]
-    friction=float,      # Coulomb μ; < 0: no cap
-    incremental=ti.i32,  # 1: e_n accumulates k_n Δζ_n; 0: e_n = k_n × overlap
-    block_mass=ti.i32,   # 1: the constants scale with the blocks' contact mass ("block" law); 0: the particle's
-    block_count=ti.i32,
-    particle_count=ti.i32,
-    support_count=ti.i32,
-    segment_count=ti.i32,
-)
+
+@runtime.float_types
+def _types() -> None:
+    global DEMConstants
+    DEMConstants = ti.types.struct(
+        d0=float,            # particle (contact) diameter [m]
+        gravity=ti.types.vector(2, float),  # [m/s²]
+        alpha_kn=float, alpha_cn=float, alpha_ks=float, alpha_cs=float,  # [-]
+        reference_dt=float,  # Δt_ref of the spring/dashpot formulas [s]
+        friction=float,      # Coulomb μ; < 0: no cap
+        incremental=ti.i32,  # 1: e_n accumulates k_n Δζ_n; 0: e_n = k_n × overlap
+        block_mass=ti.i32,   # 1: the constants scale with the blocks' contact mass ("block" law); 0: the particle's
+        block_count=ti.i32,
+        particle_count=ti.i32,
+        support_count=ti.i32,
+        segment_count=ti.i32,
+    )
 
 
 @ti.data_oriented

@@ -8,31 +8,36 @@ from __future__ import annotations
 
 import taichi as ti
 
+from tidemmps import runtime
 from tidemmps.mps.krylov import SparseSystem
 
-MPSConstants = ti.types.struct(
-    l0=float,        # particle spacing [m]
-    re_n=float,      # radius of number density and gradient [m]
-    re_l=float,      # radius of Laplacian / viscosity / PPE [m]
-    n0_n=float,      # lattice number density for re_n [-]
-    n0_l=float,      # lattice number density for re_l [-]
-    lap_coef=float,  # 2d / (λ n0_l) [1/m²]
-    beta=float,      # free-surface threshold on n*/n0 [-]
-    rho=float,       # water density [kg/m³]
-    nu=float,        # kinematic viscosity [m²/s]
-    gravity=ti.types.vector(2, float),  # [m/s²]
-    alpha_c=float,   # artificial compressibility [1/Pa]
-    gamma_r=float,   # source relaxation [-]
-    source=ti.i32,   # PPE source: SOURCE_DENSITY, SOURCE_MIXED, SOURCE_HS_ECS or SOURCE_DAMPED (kernels_ppe.py)
-    gamma_m=float,   # weight of the density deviation in the mixed source [-]
-    tau_m=float,     # > 0: that weight is Δt/τ_m (at most 1) [s]
-    t_osc=float,     # T [s]: KO96's γ_r = (Δt/T)² when > 0; the damped source's time constant
-    coll_dist=float,  # collision distance [m]
-    coll_e=float,    # collision restitution [-]
-    clip_negative=ti.i32,
-    cmps=ti.i32,     # 1: Khayyer–Gotoh (2008) antisymmetric gradient; 0: Koshizuka et al. (1998)
-    gc=ti.i32,       # 1: gradient correction matrix (Khayyer & Gotoh 2011) for particles below the surface
-)
+
+@runtime.float_types
+def _types() -> None:
+    global MPSConstants
+    MPSConstants = ti.types.struct(
+        l0=float,        # particle spacing [m]
+        re_n=float,      # radius of number density and gradient [m]
+        re_l=float,      # radius of Laplacian / viscosity / PPE [m]
+        n0_n=float,      # lattice number density for re_n [-]
+        n0_l=float,      # lattice number density for re_l [-]
+        lap_coef=float,  # 2d / (λ n0_l) [1/m²]
+        beta=float,      # free-surface threshold on n*/n0 [-]
+        rho=float,       # water density [kg/m³]
+        nu=float,        # kinematic viscosity [m²/s]
+        gravity=ti.types.vector(2, float),  # [m/s²]
+        alpha_c=float,   # artificial compressibility [1/Pa]
+        gamma_r=float,   # source relaxation [-]
+        source=ti.i32,   # PPE source: SOURCE_DENSITY, SOURCE_MIXED, SOURCE_HS_ECS or SOURCE_DAMPED (kernels_ppe.py)
+        gamma_m=float,   # weight of the density deviation in the mixed source [-]
+        tau_m=float,     # > 0: that weight is Δt/τ_m (at most 1) [s]
+        t_osc=float,     # T [s]: KO96's γ_r = (Δt/T)² when > 0; the damped source's time constant
+        coll_dist=float,  # collision distance [m]
+        coll_e=float,    # collision restitution [-]
+        clip_negative=ti.i32,
+        cmps=ti.i32,     # 1: Khayyer–Gotoh (2008) antisymmetric gradient; 0: Koshizuka et al. (1998)
+        gc=ti.i32,       # 1: gradient correction matrix (Khayyer & Gotoh 2011) for particles below the surface
+    )
 
 
 @ti.data_oriented

@@ -83,7 +83,7 @@ def correct(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
 
 
 @ti.kernel
-def fluid_health(state: ti.template()) -> ti.types.vector(2, float):
+def fluid_health(state: ti.template()) -> ti.types.vector(2, ti.f64):
     """(max fluid speed [m/s], count of non-finite fluid states)."""
     vmax2 = 0.0
     bad = 0.0

@@ -133,7 +133,7 @@ def jacobi_sweep(A: ti.template(), w: ti.template(), x: ti.template(), omega: fl
 
 
 @ti.kernel
-def cg_start(A: ti.template(), w: ti.template(), x: ti.template()) -> ti.types.vector(3, float):
+def cg_start(A: ti.template(), w: ti.template(), x: ti.template()) -> ti.types.vector(3, ti.f64):
     """r = b − A x, z = r/diag, p = z. Returns (r·z, b·b, r·r)."""
     rz = 0.0
     bb = 0.0
@@ -151,7 +151,7 @@ def cg_start(A: ti.template(), w: ti.template(), x: ti.template()) -> ti.types.v
 
 
 @ti.kernel
-def cg_iterate(A: ti.template(), w: ti.template(), x: ti.template(), rz: float) -> ti.types.vector(2, float):
+def cg_iterate(A: ti.template(), w: ti.template(), x: ti.template(), rz: float) -> ti.types.vector(2, ti.f64):
     """One Jacobi-preconditioned CG iteration in one launch: A p; x += α p; r −= α A p; z = r/diag; p = z + β p.
 
     Takes r·z of the previous iteration, returns (new r·z, r·r).
@@ -224,7 +224,7 @@ def _pipelined_product(A: ti.template(), w: ti.template(), k):
 
 @ti.kernel
 def cg_pipelined(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: float,
-                 max_iterations: ti.i32) -> ti.types.vector(3, float):
+                 max_iterations: ti.i32) -> ti.types.vector(3, ti.f64):
     """The whole Jacobi-preconditioned CG in one launch, on one thread, one pass over the matrix per iteration
     (the CPU path).
 
@@ -304,7 +304,7 @@ def _eisenstat_backward(A: ti.template(), w: ti.template(), beta, omega):
 
 
 @ti.func
-def _eisenstat_forward(A: ti.template(), w: ti.template(), omega) -> ti.types.vector(2, float):
+def _eisenstat_forward(A: ti.template(), w: ti.template(), omega) -> ti.types.vector(2, ti.f64):
     """The forward solve (D/ω + L) s = phat − (2/ω − 1) D t, qhat = t + s (= W⁻¹ A W⁻ᵀ phat, Eisenstat's trick),
     and from the same lower entries the residual in the original variables, r = (D/ω + L) rhat; returns
     (phat·qhat, r·r)."""
@@ -332,7 +332,7 @@ def _eisenstat_forward(A: ti.template(), w: ti.template(), omega) -> ti.types.ve
 
 @ti.kernel
 def cg_ssor(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: float,
-                      max_iterations: ti.i32, omega: float) -> ti.types.vector(3, float):
+                      max_iterations: ti.i32, omega: float) -> ti.types.vector(3, ti.f64):
     """CG preconditioned by symmetric successive over-relaxation (SSOR, relaxation ω), M = W (D/ω)⁻¹ Wᵀ with
     W = D/ω + L (L, U = Lᵀ the strict lower and upper parts of A; the usual factor ω/(2 − ω) scales M and changes no
     iterate), in Eisenstat's (1981) form and one serial launch: one read of the matrix per iteration, where the

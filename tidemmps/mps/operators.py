@@ -14,11 +14,15 @@ Notation (docs/notation.md): ``re`` effective radius [m]; ``w`` the Koshizuka–
 
 import taichi as ti
 
+from tidemmps import runtime
 from tidemmps.contract.kinds import DUMMY, FLUID
 
 UNKNOWN, SURFACE, EXCLUDED = 0, 1, 2
 
-GradientSums = ti.types.struct(grad=ti.types.vector(2, float), moment=ti.types.matrix(2, 2, float))
+@runtime.float_types
+def _types() -> None:
+    global GradientSums
+    GradientSums = ti.types.struct(grad=ti.types.vector(2, float), moment=ti.types.matrix(2, 2, float))
 
 
 @ti.func

@@ -59,8 +59,8 @@ class ParticleSinks:
 
 
 @ti.kernel
-def _mark(state: ti.template(), boxes: ti.template(), drain_count: ti.i32, lo: ti.types.vector(2, float),
-          hi: ti.types.vector(2, float)) -> ti.types.vector(2, ti.i32):
+def _mark(state: ti.template(), boxes: ti.template(), drain_count: ti.i32, lo: ti.types.vector(2, ti.f64),
+          hi: ti.types.vector(2, ti.f64)) -> ti.types.vector(2, ti.i32):
     """Mark the water in a drain or outside [lo, hi] REMOVED; (drained, lost) this pass."""
     drained = 0
     lost = 0

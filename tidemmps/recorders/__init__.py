@@ -42,8 +42,9 @@ def __getattr__(name: str):
 
 
 def open_recorders(out_dir: str | Path, info, *, rerun: bool = True, hdf5: bool = True, live: bool = False,
-                   port: int | None = None) -> RecorderSet:
-    """The usual recorders of a run writing into ``out_dir``, opened, as one :class:`RecorderSet`.
+                   port: int | None = None, resume: list | None = None) -> RecorderSet:
+    """The usual recorders of a run writing into ``out_dir``, opened, as one :class:`RecorderSet`; with ``resume``
+    (the marks of a checkpoint) reopened to append from there instead.
 
     Writes ``out_dir/run.h5`` and ``out_dir/run.rrd`` as asked; ``live`` streams the rerun recording to a viewer
     on 127.0.0.1:``port`` (default 9876) when one listens. If one recorder fails to open, those already opened are
@@ -61,5 +62,8 @@ def open_recorders(out_dir: str | Path, info, *, rerun: bool = True, hdf5: bool 
         recorders.append(RerunRecorder(out_dir / RERUN_FILE_NAME, live=live,
                                        port=DEFAULT_PORT if port is None else port))
     recorder_set = RecorderSet(recorders)
-    recorder_set.open(info)
+    if resume is None:
+        recorder_set.open(info)
+    else:
+        recorder_set.resume(info, resume)
     return recorder_set

@@ -33,6 +33,22 @@ class RecorderSet(Recorder):
             RecorderSet(opened).close(f"failed: {exc}")
             raise
 
+    def mark(self) -> list:
+        return [recorder.mark() for recorder in self.recorders]
+
+    def resume(self, info: RunInfo, mark: object) -> None:
+        marks = list(mark) if isinstance(mark, (list, tuple)) else []
+        if len(marks) != len(self.recorders):
+            raise ValueError(f"the checkpoint has {len(marks)} recorder marks, this run {len(self.recorders)} recorders")
+        resumed: list[Recorder] = []
+        try:
+            for recorder, one in zip(self.recorders, marks):
+                recorder.resume(info, one)
+                resumed.append(recorder)
+        except BaseException as exc:
+            RecorderSet(resumed).close(f"failed: {exc}")
+            raise
+
     def record_steps(self, steps: Sequence[StepStats]) -> None:
         for recorder in self.recorders:
             recorder.record_steps(steps)

@@ -125,6 +125,39 @@ class HDF5Recorder(Recorder):
             _series(solver, spec.name, (), np.int64 if spec.integer else np.float64, spec.units)
         f.flush()
 
+    def mark(self) -> dict[str, int]:
+        """The length of every growing dataset (path -> rows), after a flush."""
+        f = self._require_file()
+        f.flush()
+        lengths: dict[str, int] = {}
+
+        def visit(name, item):
+            if isinstance(item, h5py.Dataset) and item.maxshape and item.maxshape[0] is None:
+                lengths[name] = int(item.shape[0])
+
+        f.visititems(visit)
+        return lengths
+
+    def resume(self, info: RunInfo, mark: object) -> None:
+        """Reopen ``path`` for appending, every growing dataset cut back to its length in ``mark``."""
+        if not isinstance(mark, dict):
+            raise ValueError(f"{self.path}: the checkpoint has no HDF5 mark")
+        self._info = info
+        f = self._file = h5py.File(self.path, "a")
+        if f.attrs.get("format") != FORMAT:
+            f.close()
+            self._file = None
+            raise ValueError(f"{self.path} is not a {FORMAT} file")
+        for name, rows in mark.items():
+            if name not in f:
+                raise ValueError(f"{self.path}: /{name} is missing (the file changed since the checkpoint)")
+            dataset = f[name]
+            if dataset.shape[0] < rows:
+                raise ValueError(f"{self.path}: /{name} has {dataset.shape[0]} rows, the checkpoint {rows}")
+            dataset.resize(rows, axis=0)
+        f.attrs["status"] = "running"
+        f.flush()
+
     @staticmethod
     def _open_blocks(f: h5py.File, info: RunInfo) -> None:
         blocks = f.create_group("blocks")

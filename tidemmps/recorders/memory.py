@@ -26,6 +26,14 @@ class MemoryRecorder(Recorder):
     def open(self, info: RunInfo) -> None:
         self.info = info
 
+    def mark(self) -> tuple[int, int]:
+        return len(self.steps), len(self.frames)
+
+    def resume(self, info: RunInfo, mark: object) -> None:
+        steps, frames = mark
+        self.info, self.status = info, None
+        del self.steps[steps:], self.frames[frames:]
+
     def record_steps(self, steps: Sequence[StepStats]) -> None:
         self.steps.extend(steps)
 

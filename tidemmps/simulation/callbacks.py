@@ -122,6 +122,8 @@ class ProgressReport:
     seconds) is injectable for tests.
     """
 
+    checkpoint_skip = True  # console output: a resumed run starts its own
+
     def __init__(self, stop_time: float, name: str = "run", stream: TextIO | None = None, *,
                  interactive: bool | None = None, clock: Callable[[], float] = wallclock.monotonic):
         if not stop_time > 0:
@@ -207,7 +209,10 @@ class ProgressReport:
 
 
 class WallTimeLimit:
-    """Ends the run cleanly (status ``stopped: …``) once it has used ``seconds`` of wall time."""
+    """Ends the run cleanly (status ``stopped: …``) once it has used ``seconds`` of wall time (a resumed run counts
+    afresh)."""
+
+    checkpoint_skip = True
 
     def __init__(self, seconds: float, clock: Callable[[], float] = wallclock.monotonic):
         self.seconds, self._clock = seconds, clock

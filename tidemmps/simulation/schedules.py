@@ -59,6 +59,28 @@ class TimeInterval(Schedule):
         return self._first + self._count * self.interval
 
 
+class TimeReached(Schedule):
+    """After the first step that reaches each multiple of ``interval`` [s] of simulated time (not at the start). The
+    loop does not land on these times, so a callback on this schedule (a checkpoint) leaves the steps as they are."""
+
+    def __init__(self, interval: float):
+        if not interval > 0:
+            raise ValueError(f"TimeReached needs interval > 0 (got {interval})")
+        self.interval = interval
+        self._next = interval
+
+    def start(self, sim) -> bool:
+        self._next = sim.time + self.interval
+        return False
+
+    def due(self, sim) -> bool:
+        if sim.time >= self._next - sim.time_tolerance:
+            while self._next <= sim.time + sim.time_tolerance:
+                self._next += self.interval
+            return True
+        return False
+
+
 class WallTimeInterval(Schedule):
     """After a step when at least ``seconds`` of wall time have passed since the schedule last fired (or started)."""
 

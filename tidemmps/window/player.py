@@ -16,7 +16,6 @@ import time as wallclock
 from collections.abc import Callable
 from pathlib import Path
 
-from tidemmps.commands.run import RecordedRun, failure_status
 from tidemmps.window.controls import Controls
 from tidemmps.window.picture import Layout, compose
 
@@ -25,10 +24,10 @@ SAVED_FILE = "play_{:04d}.png"
 
 
 class Player:
-    """Plays the run that ``start_run()`` builds on ``canvas``; ``frame_dir``: every drawn frame also to
+    """Plays the run that ``start_run()`` builds (a ``tidemmps.commands.run.RecordedRun``) on ``canvas``; ``frame_dir``: every drawn frame also to
     ``frame_dir/frame_NNNN.png``; ``max_frames``: stop after that many (0: no limit)."""
 
-    def __init__(self, start_run: Callable[[], RecordedRun], canvas, *, steps_per_frame: int = 0,
+    def __init__(self, start_run: Callable[[], object], canvas, *, steps_per_frame: int = 0,
                  max_frames: int = 0, frame_dir: Path | None = None, save_dir: Path = Path(".")):
         self.start_run, self.canvas = start_run, canvas
         self.max_frames, self.frame_dir, self.save_dir = max_frames, frame_dir, save_dir
@@ -153,7 +152,7 @@ class Player:
                 if reason is not None:
                     break
         except BaseException as exc:
-            self.summaries.append(self.run.close(failure_status(exc)))
+            self.summaries.append(self.run.fail(exc))
             raise
         status = "completed" if self.run.at_end and self.run.simulation.stop_reason is None else None
         if status is None:

@@ -1,0 +1,153 @@
+"""Runs that survive (issue 17): a run stopped at a checkpoint and resumed writes ``run.h5`` datasets bit-identical
+to an uninterrupted run (CPU, f64, one thread) for the dam break, a block scene and a coupled wave scene; SIGINT
+mid-run writes a checkpoint, closes the files and says how to resume; SIGKILL leaves a readable ``run.h5``; an
+unwritable output folder or a full disk ends with one line."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from tests.conftest import REPO
+from tests.tools.compare_runs import datasets
+from tests.unit.test_cli_and_recordings import tidemmps
+
+CASES = {  # scene -> (overrides, steps before the stop)
+    "dam_break": (["time.stop=0.016", "output.interval=0.004"], 40),
+    "dam_break_block": (["time.stop=0.08", "output.interval=0.01"], 50),
+    "coupled_wall": (["time.stop=0.4", "output.interval=0.05"], 60),
+}
+
+
+def sets(overrides):
+    return [arg for o in overrides for arg in ("--set", o)]
+
+
+def env_with(**extra):
+    return {**os.environ, "CI": "1", "TI_SKIP_VERSION_CHECK": "ON", **extra}
+
+
+def run_cli(*args, env=None):
+    return subprocess.run([sys.executable, "-m", "tidemmps", *map(str, args)], capture_output=True, text=True,
+                          cwd=REPO, env=env or env_with(), timeout=600)
+
+
+def assert_identical(a_path, b_path):
+    a, b = datasets(a_path), datasets(b_path)
+    assert sorted(a) == sorted(b)
+    different = [k for k in a if a[k].shape != b[k].shape or not np.array_equal(a[k], b[k])]
+    assert not different, different
+
+
+@pytest.mark.parametrize("scene", CASES)
+def test_a_resumed_run_is_bit_identical_to_an_uninterrupted_one(scene, tmp_path):
+    overrides, steps = CASES[scene]
+    common = ["--threads", 1, "--quiet", *sets([*overrides, "output.rerun=false", "output.checkpoint_interval=1"])]
+    whole = run_cli("run", scene, "--out", tmp_path / "whole", *common)
+    assert whole.returncode == 0, whole.stderr
+    part = run_cli("run", scene, "--out", tmp_path / "part", *common, env=env_with(TIDEMMPS_MAX_STEPS=str(steps)))
+    assert part.returncode == 0, part.stderr
+    assert json.loads((tmp_path / "part" / "run.json").read_text())["steps"] == steps
+    resumed = run_cli("run", "--resume", tmp_path / "part", "--threads", 1, "--quiet")
+    assert resumed.returncode == 0, resumed.stderr
+    summary = json.loads((tmp_path / "part" / "run.json").read_text())
+    assert summary["status"] == "completed" and summary["resumed_from_s"] > 0
+    assert_identical(tmp_path / "whole" / "run.h5", tmp_path / "part" / "run.h5")
+
+
+def wait_for_frames(path, frames, process, timeout=120):
+    """Until ``run.h5`` at ``path`` holds ``frames`` frames (read without locking, as the writer has it open)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert process.poll() is None, process.communicate()
+        try:
+            with h5py.File(path, "r", locking=False) as f:
+                if f["time"].shape[0] >= frames:
+                    return
+        except (OSError, KeyError):
+            pass
+        time.sleep(0.2)
+    raise AssertionError(f"no {frames} frames in {path} within {timeout} s")
+
+
+def start(scene, out, overrides):
+    return subprocess.Popen([sys.executable, "-m", "tidemmps", "run", scene, "--out", str(out), "--threads", "1",
+                             "--quiet", *sets(overrides)], cwd=REPO, env=env_with(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def test_sigint_checkpoints_closes_and_resumes_to_the_same_run(tmp_path):
+    overrides = ["time.stop=0.3", "output.interval=0.01", "output.rerun=false"]
+    process = start("dam_break", tmp_path / "run", overrides)
+    wait_for_frames(tmp_path / "run" / "run.h5", 4, process)
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    (line,) = err.strip().splitlines()
+    assert "interrupted by SIGINT" in line and f"tidemmps run --resume {tmp_path / 'run'}" in line
+    summary = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert summary["status"].startswith("interrupted") and summary["checkpoint"]["time_s"] == summary["sim_time_s"]
+    with h5py.File(tmp_path / "run" / "run.h5") as f:  # closed cleanly: readable, with its status
+        assert f.attrs["status"].startswith("interrupted") and f["time"].shape[0] >= 4
+    resumed = run_cli("run", "--resume", tmp_path / "run", "--threads", 1, "--quiet")
+    assert resumed.returncode == 0, resumed.stderr
+    whole = run_cli("run", "dam_break", "--out", tmp_path / "whole", "--threads", 1, "--quiet", *sets(overrides))
+    assert whole.returncode == 0, whole.stderr
+    assert_identical(tmp_path / "whole" / "run.h5", tmp_path / "run" / "run.h5")
+
+
+def test_sigkill_leaves_run_h5_readable_up_to_the_last_flush(tmp_path):
+    process = start("dam_break", tmp_path / "run", ["time.stop=0.3", "output.interval=0.005"])
+    wait_for_frames(tmp_path / "run" / "run.h5", 5, process)
+    process.kill()
+    process.communicate(timeout=60)
+    from tidemmps.recorders import RunFile
+
+    with RunFile(tmp_path / "run" / "run.h5") as run:
+        frames = len(run.time)
+        assert frames >= 5 and run.status == "running"
+        assert run.particle_positions(frames - 1).shape[1] == 2
+        for name in run.probe_names:
+            assert len(run.probe(name)[0]) == frames
+        assert np.all(np.diff(run.time) > 0)
+
+
+def test_an_unwritable_output_folder_is_one_line_and_exit_2(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    result = tidemmps("run", "dam_break", "--out", blocker / "run")
+    assert result.returncode == 2
+    (line,) = result.stderr.strip().splitlines()
+    assert "--out" in line and "is a file" in line
+
+
+def test_a_full_disk_during_the_run_stops_with_one_line_and_keeps_the_frames(tmp_path, monkeypatch, capsys):
+    import errno
+
+    from tidemmps.cli import main
+    from tidemmps.recorders.hdf5 import HDF5Recorder
+
+    written = {"frames": 0}
+    record = HDF5Recorder.record_frame
+
+    def filling(self, snap):
+        if written["frames"] == 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        record(self, snap)
+        written["frames"] += 1
+
+    monkeypatch.setattr(HDF5Recorder, "record_frame", filling)
+    status = main(["run", "dam_break", "--out", str(tmp_path / "run"), "--quiet", "--threads", "2",
+                   "--set", "time.stop=0.05", "--set", "output.interval=0.005", "--set", "output.rerun=false"])
+    assert status == 3
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "No space left on device" in line and "kept" in line
+    with h5py.File(tmp_path / "run" / "run.h5") as f:
+        assert f["time"].shape[0] == 3 and f.attrs["status"].startswith("failed")
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"].startswith("failed")
