@@ -199,6 +199,10 @@ class OutputConfig(SceneModel):
     wave_exaggeration: float = Field(
         0.0, ge=0, description="Vertical exaggeration of the Boussinesq drawing in rerun (eta and the bed) [-]; "
         "0 = the deepest water drawn 1/5 of the grid length deep.")
+    checkpoint_interval: float = Field(
+        0.0, ge=0, allow_inf_nan=False, description="Simulated time between checkpoints [s] (checkpoint.pkl beside "
+        "the run, the full state; tidemmps run --resume RUN continues from the last one); 0 = only when the run is "
+        "interrupted (Ctrl-C, SIGTERM).")
 
 
 
