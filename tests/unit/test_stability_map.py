@@ -28,15 +28,16 @@ def failed_run(out, scene, *overrides, precision="f64"):
 
 
 def test_a_time_step_past_the_gravity_wave_limit_is_warned_of_and_stops_the_run(tmp_path):
-    """dt sqrt(g H)/l0 = 0.84 (the still tank at 3 ms): check and run warn; the water then jumps out of the tank."""
+    """dt sqrt(g H)/l0 = 0.84 (the still tank at 3 ms): check and run warn; the water then speeds up past anything
+    gravity can give (it used to be caught a hundred steps later, when it jumped out of the tank)."""
     message, stdout = failed_run(tmp_path / "run", TANK, "time.dt=0.003")
     assert "warning: gravity-wave number dt_max sqrt(g H)/l0 = 0.84 is above 0.3" in stdout
-    assert "left the domain" in message and "time.dt" in message
+    assert "energy growth" in message and "time.dt" in message
 
 
 def test_a_courant_number_of_one_stops_the_run_naming_the_step_keys(tmp_path):
     message, _ = failed_run(tmp_path / "run", DAM_BREAK, "time.dt=0.002", "time.courant=1.0")
-    assert "left the domain" in message and "time.courant" in message and "time.dt" in message
+    assert "energy growth" in message and "time.courant" in message and "time.dt" in message
 
 
 def test_jacobi_that_cannot_converge_within_its_cap_names_the_keys(tmp_path):

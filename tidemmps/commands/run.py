@@ -36,7 +36,7 @@ from tidemmps.scene.waves import maker_period
 from tidemmps.simulation import IterationInterval, ProgressReport, add_output
 from tidemmps.simulation import checkpoint as checkpoints
 from tidemmps.simulation.interrupts import EXIT_STATUS, Interrupts
-from tidemmps.simulation.schedules import TimeReached
+from tidemmps.simulation.schedules import TimeReached, WallTimeInterval
 from tidemmps.version import __version__
 
 RECORDINGS = Path("recordings")
@@ -169,7 +169,7 @@ class RecordedRun:
                     live = False
             if resume is None:
                 prepare_out_dir(self.out_dir, earlier)
-                write_resolved(scene, self.out_dir / "scene.resolved.toml")
+            write_resolved(scene, self.out_dir / "scene.resolved.toml")  # on resume: with its --set changes
             try:
                 self.recorders = open_recorders(self.out_dir, self.info, rerun=self.plan.rerun, hdf5=self.plan.hdf5,
                                                 live=live, resume=None if resume is None else resume["recorders"])
@@ -178,10 +178,16 @@ class RecordedRun:
             self.statistics = add_output(self.simulation, self.recorders, self.plan.interval)
             if scene.output.checkpoint_interval > 0:
                 self.simulation.add_callback(PeriodicCheckpoint(self), TimeReached(scene.output.checkpoint_interval))
+            if scene.output.checkpoint_wall_interval > 0:
+                self.simulation.add_callback(PeriodicCheckpoint(self),
+                                             WallTimeInterval(scene.output.checkpoint_wall_interval))
         if progress:
             self.simulation.add_callback(ProgressReport(self.plan.stop, self.plan.name), IterationInterval(1))
+        # The plain values as built, before any step: what a resumed run compares to find what its settings change.
+        self.built_values = checkpoints.capture_simulation(self.simulation, fields=False)
         if resume is not None:
-            checkpoints.restore_simulation(self.simulation, resume["state"])
+            changed = checkpoints.settings_changed(self.built_values, resume["built_values"])
+            checkpoints.restore_simulation(self.simulation, resume["state"], keep=changed)
         self.last_checkpoint: float | None = self.resumed_from
         self._closed = False
 
@@ -199,7 +205,7 @@ class RecordedRun:
         payload = {
             "format": checkpoints.FORMAT, "package_version": __version__, "scene_text": resolved_toml(self.scene),
             "time": sim.time, "step": sim.iteration, "threads": self.threads, "precision": self.config.precision,
-            "arch": self.config.arch, "recorders": self.recorders.mark(),
+            "arch": self.config.arch, "recorders": self.recorders.mark(), "built_values": self.built_values,
             "state": checkpoints.capture_simulation(sim),
         }
         checkpoints.write_atomically(self.checkpoint_path, payload)
@@ -315,6 +321,13 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
     except OSError as exc:  # the output, not the physics: stop, keep what was written
         run.fail(exc)
         raise OutputError(f"{run.out_dir}: cannot write the run's files ({exc}); what was written is kept") from None
+    except SimulationError as exc:  # the physics: the last good frame is in the files, the last checkpoint kept
+        run.fail(exc)
+        if run.last_checkpoint is None:
+            raise
+        raise SimulationError(f"{exc}; the last checkpoint (t = {run.last_checkpoint:.6g} s) is kept: change the "
+                              f"setting and continue with tidemmps run --resume {run.out_dir} --set KEY=VALUE") \
+            from None
     except BaseException as exc:  # the files still close and say so, then it propagates
         run.fail(exc)
         raise

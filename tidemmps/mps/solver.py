@@ -28,7 +28,7 @@ from tidemmps.mps.porous import MoundDrag
 from tidemmps.mps.pressure_solvers import SolveResult, make_pressure_solver
 from tidemmps.mps.settings import MPSSettings
 from tidemmps.mps.sinks import ParticleSinks
-from tidemmps.mps.stability import TIME_STEP_ADVICE
+from tidemmps.mps.stability import SPEED_LIMIT_FACTOR, TIME_STEP_ADVICE, speed_limit
 from tidemmps.particles.cell_list import CellList
 from tidemmps.particles.state import ParticleReorder, ParticleState
 
@@ -170,6 +170,11 @@ class MPSSolver(Stage):
         if bad > 0 or not np.isfinite(vmax):
             return Health(math.inf, f"non-finite velocity or position in {int(bad)} fluid particles at step "
                           f"{self.steps}; " + TIME_STEP_ADVICE)
+        limit = speed_limit(self.settings.gravity, self.settings.bounds)
+        if vmax > limit:
+            return Health(float(vmax), f"energy growth: a water particle moves at {vmax:.3g} m/s at step "
+                          f"{self.steps}, more than {SPEED_LIMIT_FACTOR:g} times the free fall from the domain's top "
+                          f"({limit / SPEED_LIMIT_FACTOR:.3g} m/s); the step is unstable: " + TIME_STEP_ADVICE)
         sinks = self.sinks
         if sinks.leaking:
             where = sinks.first_lost_at or (math.nan, math.nan)

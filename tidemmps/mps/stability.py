@@ -1,5 +1,7 @@
 """Time-step advice for MPS runs, shared by the solver's instability messages and ``tidemmps check``."""
 
+import math
+
 # Δt √(g H)/l0 above which runs went unstable although their Courant number was near 0 (measured: unstable from
 # 0.56, the still tank at l0 = 2.5 mm and the dam break at L/80 with Δt = 1 ms; every stable run ≤ 0.28;
 # docs/validation/mps.md). ``tidemmps check`` warns above it; it is advice, not a limit the clock enforces.
@@ -25,3 +27,14 @@ def stability_warnings(wave: float, tolerance: float) -> list[str]:
                    "unsolved (the still tank's pressure noise was 0.21 rho g d at 0.1, 0.022 at 1e-6); tighten "
                    "mps.solver_tolerance (docs/validation/stability_map.md)")
     return out
+
+
+# Energy growth: no water particle in a sound run moves faster than this many times the free-fall speed from the
+# domain's top, √(2 g (z_max − z_min)) (a dam break's front runs at ~2 √(g H), an impact jet at ~1–2 times the
+# free fall); faster is a step gone unstable, stopped before it blows up into NaN.
+SPEED_LIMIT_FACTOR = 3.0
+
+
+def speed_limit(gravity: float, bounds: tuple[float, float, float, float]) -> float:
+    """The largest speed [m/s] a sound run reaches: :data:`SPEED_LIMIT_FACTOR` × √(2 g × the domain height)."""
+    return SPEED_LIMIT_FACTOR * math.sqrt(2.0 * abs(gravity) * (bounds[3] - bounds[2]))

@@ -203,6 +203,10 @@ class OutputConfig(SceneModel):
         0.0, ge=0, allow_inf_nan=False, description="Simulated time between checkpoints [s] (checkpoint.pkl beside "
         "the run, the full state; tidemmps run --resume RUN continues from the last one); 0 = only when the run is "
         "interrupted (Ctrl-C, SIGTERM).")
+    checkpoint_wall_interval: float = Field(
+        600.0, ge=0, allow_inf_nan=False, description="Also a checkpoint after every this many seconds of wall time "
+        "[s], so that a long run keeps a recent one however it ends (a killed process, a failed step); 0 = off. "
+        "The steps are the same with or without checkpoints.")
 
 
 

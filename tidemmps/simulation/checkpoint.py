@@ -74,8 +74,9 @@ def _children(obj):
     return list(vars(obj).items())
 
 
-def capture(root) -> dict[tuple, object]:
-    """Path → value for every field and plain value reachable from ``root`` (see the module docstring)."""
+def capture(root, fields: bool = True) -> dict[tuple, object]:
+    """Path → value for every field and plain value reachable from ``root`` (see the module docstring);
+    ``fields=False``: the plain values only (no device copies)."""
     state: dict[tuple, object] = {}
     seen: set[int] = set()
 
@@ -85,7 +86,8 @@ def capture(root) -> dict[tuple, object]:
             if _is_field(child):
                 if id(child) not in seen:
                     seen.add(id(child))
-                    state[here] = ("field", child.to_numpy())
+                    if fields:
+                        state[here] = ("field", child.to_numpy())
             elif _walkable(child) or (isinstance(child, (list, tuple, dict)) and not _plain(child)):
                 if id(child) not in seen:
                     seen.add(id(child))
@@ -112,28 +114,39 @@ def _keyed_callbacks(sim) -> dict[str, tuple]:
     return keyed
 
 
-def capture_simulation(sim) -> dict[tuple, object]:
+def capture_simulation(sim, fields: bool = True) -> dict[tuple, object]:
     """``capture`` of a ``Simulation``, its callbacks keyed as in ``_keyed_callbacks``."""
     callbacks, sim.callbacks = sim.callbacks, _keyed_callbacks(sim)
     try:
-        return capture(sim)
+        return capture(sim, fields)
     finally:
         sim.callbacks = callbacks
 
 
-def restore_simulation(sim, state: dict[tuple, object]) -> None:
+def settings_changed(built: dict[tuple, object], original: dict[tuple, object]) -> set[tuple]:
+    """The plain values that a simulation just built holds differently from the original run's just-built one
+    (``capture_simulation(sim, fields=False)`` of each, before any step): what the settings changed on resume (a
+    step, a tolerance, a stop time copied into the objects that use it). ``restore_simulation`` leaves these as
+    built."""
+    return {path for path, value in built.items()
+            if path in original and pickle.dumps(value, protocol=5) != pickle.dumps(original[path], protocol=5)}
+
+
+def restore_simulation(sim, state: dict[tuple, object], keep: set[tuple] = frozenset()) -> None:
     """``restore`` into a ``Simulation`` built from the same scene (callbacks keyed as in ``capture_simulation``);
     the callbacks that are not checkpointed start afresh (``start(sim)``, without running), and no stop request
-    carries over."""
+    carries over. ``keep``: plain values left as built (``settings_changed``)."""
     callbacks, sim.callbacks = sim.callbacks, _keyed_callbacks(sim)
     try:
-        restore(sim, state)
+        restore(sim, {path: value for path, value in state.items() if path not in keep})
     finally:
         sim.callbacks = callbacks
     sim.stop_reason = None  # what stopped the earlier run (an interrupt, a wall-time limit) does not carry over
-    for _, callback in callbacks:
-        if getattr(type(callback), "checkpoint_skip", False) and hasattr(callback, "start"):
-            callback.start(sim)
+    for schedule, callback in callbacks:
+        if getattr(type(callback), "checkpoint_skip", False):
+            if hasattr(callback, "start"):
+                callback.start(sim)
+            schedule.start(sim)  # its clock starts now (a wall-time interval); whether it fires now is not asked
 
 
 def restore(root, state: dict[tuple, object]) -> None:
