@@ -139,3 +139,32 @@ def test_bad_block_tables_give_one_line_and_status_2(tmp_path, text, key):
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "bad.toml" in lines[0] and key in lines[0], lines
+
+
+def test_rerun_draws_the_dry_blocks_contact_resultant_and_weight_and_angles_in_degrees(drop_dir):
+    import re
+
+    from rerun.chunk import RrdReader
+
+    from tests.unit.test_rerun_loads import points, rows
+
+    reader = RrdReader(drop_dir / "run.rrd")
+    (legend,) = rows(reader, "/legend", "TextDocument:text", static=True).values()
+    legend = legend.to_pylist()[0]
+    assert "mean block weight" in legend and "Pressure" not in legend  # no water: no colour bar either
+    scale = float(re.search(r"\(([0-9.e+-]+) m per N/m", legend).group(1))
+    assert scale == 0.001  # 0.08 m / 72.2 N/m = 1.1e-3 -> 1e-3 m per N/m
+    paths = set(reader.store().schema().entity_paths())
+    assert {"/world/forces/contact", "/world/forces/weight", "/world/forces/torque"} <= paths
+    assert "/world/forces/pressure" not in paths and "/world/colorbar" not in paths
+    with h5py.File(drop_dir / "run.h5", "r") as f:
+        steps, contact = f["step"][:], f["blocks/block/contact_force"][:]
+        mass, pose = f["blocks/block"].attrs["mass"], f["probes/pose/value"][:]
+    drawn = rows(reader, "/world/forces/contact", "Arrows2D:vectors")
+    weight = rows(reader, "/world/forces/weight", "Arrows2D:vectors")
+    for frame, step in enumerate(steps):
+        np.testing.assert_allclose(points(drawn[step]), contact[frame:frame + 1] * scale,
+                                   rtol=1e-4, atol=1e-7)
+        np.testing.assert_allclose(points(weight[step]), [[0.0, -mass * 9.81 * scale]], rtol=1e-5)
+    angle = rows(reader, "/probes/pose/angle", "Scalars:scalars")
+    np.testing.assert_allclose([angle[s].to_numpy()[0] for s in steps], np.degrees(pose[:, 2]), atol=1e-9)

@@ -83,3 +83,60 @@ def test_check_describes_the_coupling_and_the_mound():
     assert "coupling: consistent mode, alpha_b = 1" in result.stdout and "K_b = 200 1/m" in result.stdout
     result = tidemmps("check", POROUS)
     assert result.returncode == 0 and "drag constant K = 300 1/m" in result.stdout  # ½·4·1.5/0.01
+
+
+@pytest.fixture(scope="module")
+def still_paper_run(tmp_path_factory):
+    """Three blocks in still water in the paper's mode (α_b = 0.5, no drag reaction), a few frames."""
+    out = tmp_path_factory.mktemp("still_paper")
+    result = tidemmps("run", STILL, "--set", "time.stop=0.03", "--set", "coupling.mode=paper", "--out", out,
+                      "--threads", "2", "--quiet")
+    assert result.returncode == 0, result.stderr
+    return out
+
+
+def test_rerun_draws_each_blocks_loads_at_the_scale_its_legend_states(still_paper_run):
+    import re
+
+    from rerun.chunk import RrdReader
+
+    from tests.unit.test_rerun_loads import ARC_POINTS, rows, signed_sweep_deg
+
+    reader = RrdReader(still_paper_run / "run.rrd")
+    (legend,) = rows(reader, "/legend", "TextDocument:text", static=True).values()
+    legend = legend.to_pylist()[0]
+    force_scale = float(re.search(r"\(([0-9.e+-]+) m per N/m", legend).group(1))
+    torque_scale = float(re.search(r"\*\*([0-9.e+-]+)° per N m/m\*\*", legend).group(1))
+    assert force_scale == 0.002 and torque_scale == 100.0  # 8 x 4 cm blocks: ρ g A = 31.4 N/m reads 6.3 cm
+    assert "α_b = 0.5" in legend and "not applied" in legend  # the paper's mode: no drag reaction
+    with h5py.File(still_paper_run / "run.h5", "r") as f:
+        assert f"{f.attrs['pressure_color_max']:.4g} Pa" in legend
+        steps = f["step"][:]
+        names = list(f["blocks"].attrs["names"])
+        block = {name: f[f"blocks/{name}"] for name in names}
+        pressure = np.stack([block[n]["pressure_force"][:] for n in names], axis=1)  # [F, B, 2], before α_b
+        drag = np.stack([block[n]["drag_force"][:] for n in names], axis=1)
+        contact = np.stack([block[n]["contact_force"][:] for n in names], axis=1)
+        centre = np.stack([block[n]["position"][:] for n in names], axis=1)
+        torque = np.stack([block[n]["external_torque"][:] + block[n]["contact_torque"][:] for n in names], axis=1)
+        pose_angle = f["probes/sinker_pose/value"][:, 2]
+    assert np.abs(pressure[1:, 0, 1]).min() > 10.0  # the submerged block feels its buoyancy from the first step
+    arrows = {kind: rows(reader, f"/world/forces/{kind}", "Arrows2D:vectors") for kind in ("pressure", "drag",
+                                                                                          "contact")}
+    arcs = rows(reader, "/world/forces/torque", "LineStrips2D:strips")
+    for frame, step in enumerate(steps):
+        for kind, force in (("pressure", 0.5 * pressure), ("drag", drag), ("contact", contact)):
+            drawn = arrows[kind][step].flatten().to_numpy().reshape(-1, 2)
+            assert drawn.shape == (3, 2)  # one arrow per block
+            np.testing.assert_allclose(drawn, force[frame] * force_scale, rtol=1e-4, atol=1e-6, err_msg=kind)
+        for b in range(3):
+            strip = arcs[step][b].values.flatten().to_numpy().reshape(-1, 2)
+            sweep = signed_sweep_deg(strip, centre[frame, b])
+            assert sweep == pytest.approx(np.clip(torque[frame, b] * torque_scale, -330, 330), abs=1e-2)
+            assert len(strip) == ARC_POINTS + 3
+    angle = rows(reader, "/probes/sinker_pose/angle", "Scalars:scalars")
+    np.testing.assert_allclose([angle[s].to_numpy()[0] for s in steps], np.degrees(pose_angle), atol=1e-9)
+    # frame 0: the pressure is not solved yet, the water is drawn in one neutral colour and a note says why
+    colors = rows(reader, "/world/fluid", "Points2D:colors")
+    assert len(set(colors[0].to_numpy().tolist())) == 1 and len(set(colors[steps[-1]].to_numpy().tolist())) > 1
+    assert 0 in rows(reader, "/world/note", "Points2D:labels")

@@ -125,6 +125,9 @@ class RunInfo:
     mound_polygons: tuple[np.ndarray, ...] = ()  # [k, 2] outlines of the permeable mounds [m]
     coupled: bool = False                  # water and blocks: fluid-load series per block
     alpha_b: float = 1.0                   # factor on the pressure force in the block equations
+    drag_reaction: bool = True             # the overlap drag's reaction acts on the blocks (coupled runs)
+    water_density: float = 0.0             # ρ of the water [kg/m³]; 0 without water (sizes the rerun force arrows)
+    gravity: float = 9.81                  # g [m/s²]
     waves: WaveGridSpec | None = None      # the Boussinesq grid, with an offshore wave model
     moving_particles: np.ndarray | None = None  # [m] ids of the wall and dummy particles that move (a piston)
 

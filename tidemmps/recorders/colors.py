@@ -6,13 +6,17 @@ between them. Between any two neighbouring anchors the lightness rises steadily,
 increases monotonically along the whole map (CIE L* from about 15 to 91) and the map stays readable in grey
 and for the common colour-vision deficiencies. Values below the lower bound take the first colour, values above
 the upper bound the last; NaN is shown in :data:`INVALID_COLOR` so that it stands out.
+
+Series that share a plot take the colours of a qualitative palette (:func:`qualitative_colors`): the ten colours
+of Tableau 10 (Stone, Tableau Software 2016), then further hues spaced by the golden angle.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SEQUENTIAL_ANCHORS", "INVALID_COLOR", "sample_colormap", "map_scalar_to_rgb", "relative_luminance"]
+__all__ = ["SEQUENTIAL_ANCHORS", "INVALID_COLOR", "QUALITATIVE_PALETTE", "sample_colormap", "map_scalar_to_rgb",
+           "relative_luminance", "qualitative_colors"]
 
 # Anchor colours, sRGB 0-255, at fractions 0, 1/8, ..., 1 of the scale.
 SEQUENTIAL_ANCHORS = np.array(
@@ -33,6 +37,13 @@ SEQUENTIAL_ANCHORS = np.array(
 INVALID_COLOR = np.array([255, 0, 255], dtype=np.uint8)  # magenta: not in the map, impossible to miss
 
 _ANCHOR_FRACTIONS = np.linspace(0.0, 1.0, len(SEQUENTIAL_ANCHORS))
+
+# Tableau 10, sRGB 0-255: blue, orange, green, red, purple, brown, pink, grey, olive, cyan.
+QUALITATIVE_PALETTE = (
+    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+    (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
+)
+_GOLDEN_ANGLE = 137.50776405003785  # degrees
 
 
 def sample_colormap(fraction: np.ndarray) -> np.ndarray:
@@ -59,3 +70,18 @@ def relative_luminance(rgb: np.ndarray) -> np.ndarray:
     u = np.asarray(rgb, dtype=np.float64) / 255.0
     linear = np.where(u <= 0.04045, u / 12.92, ((u + 0.055) / 1.055) ** 2.4)
     return linear @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def qualitative_colors(count: int) -> list[tuple[int, int, int]]:
+    """``count`` distinct colours for series in one plot: Tableau 10 in order, then hues spaced by the golden angle
+    (saturation 0.65, value 0.9) for the eleventh and later."""
+    colors = list(QUALITATIVE_PALETTE[:count])
+    for k in range(len(colors), count):
+        hue = ((k - len(QUALITATIVE_PALETTE)) * _GOLDEN_ANGLE + 15.0) % 360.0 / 60.0
+        chroma = 0.9 * 0.65
+        x = chroma * (1.0 - abs(hue % 2.0 - 1.0))
+        r, g, b = [(chroma, x, 0), (x, chroma, 0), (0, chroma, x), (0, x, chroma), (x, 0, chroma), (chroma, 0, x)][
+            int(hue) % 6]
+        m = 0.9 - chroma
+        colors.append(tuple(int(round(255 * (c + m))) for c in (r, g, b)))
+    return colors

@@ -39,7 +39,8 @@ class RecorderSet(Recorder):
     def resume(self, info: RunInfo, mark: object) -> None:
         marks = list(mark) if isinstance(mark, (list, tuple)) else []
         if len(marks) != len(self.recorders):
-            raise ValueError(f"the checkpoint has {len(marks)} recorder marks, this run {len(self.recorders)} recorders")
+            raise ValueError(f"the checkpoint has {len(marks)} recorder marks, this run {len(self.recorders)} "
+                             "recorders")
         resumed: list[Recorder] = []
         try:
             for recorder, one in zip(self.recorders, marks):

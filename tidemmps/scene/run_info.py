@@ -77,5 +77,8 @@ def run_info(scene, particles: ParticleSet, simulation, git_commit: str = "unkno
         contact_arrows=scene.output.contact_arrows,
         mound_polygons=tuple(np.asarray(m.points, float) for m in scene.mound),
         coupled=simulation.has_stage("fluid_blocks"), alpha_b=scene.coupling.effective_alpha_b,
+        drag_reaction=scene.coupling.effective_drag_reaction,
+        water_density=scene.physics.density if np.any(particles.kind == FLUID) else 0.0,
+        gravity=scene.physics.gravity,
         waves=wave_grid_spec(scene, simulation),
         moving_particles=piston_particles(scene, particles) if has_interface(scene) else None)

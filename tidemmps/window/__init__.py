@@ -1,8 +1,8 @@
 """``tidemmps play``: a window on a running simulation that can pause, step and probe it.
 
 - ``viewport.py``  world (x, z) metres ↔ the window's unit square, aspect kept
-- ``glyphs.py``    the scales of the force arrows and torque arcs drawn on blocks
-- ``picture.py``   what one frame shows, as plain arrays (particles, walls, blocks, glyphs, colour bar, text)
+- ``picture.py``   what one frame shows, as plain arrays (particles, walls, blocks, glyphs at the recording's scales
+                   from ``tidemmps.recorders.glyphs``, colour bar, text)
 - ``controls.py``  the keys and clicks: pause, step, steps per frame, colour field, selection, restart, save, quit
 - ``canvas.py``    the ti.GUI window (or an off-screen canvas) that draws a picture and reports events
 - ``player.py``    the loop: events, steps of the recorded run, drawing

@@ -1,8 +1,8 @@
 """The window's keys and clicks, as a small state machine that the player reads each frame.
 
 Keys: space pause/resume, ``.`` one step (and pause), ``+``/``-`` double/halve the steps per frame, ``c`` the next
-colour field, ``h`` the key help on or off, ``r`` restart, ``s`` save a PNG, ``q`` (or Escape) quit. A click selects the block under the cursor,
-else the particle nearest to it within two particle spacings, else clears the selection.
+colour field, ``h`` the key help on or off, ``r`` restart, ``s`` save a PNG, ``q`` (or Escape) quit. A click selects
+the block under the cursor, else the particle nearest to it within two particle spacings, else clears the selection.
 """
 
 from __future__ import annotations

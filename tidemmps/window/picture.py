@@ -17,7 +17,7 @@ from tidemmps.contract.frames import Snapshot
 from tidemmps.contract.kinds import DUMMY, FLUID, WALL
 from tidemmps.contract.run_info import RunInfo
 from tidemmps.recorders.colors import map_scalar_to_rgb
-from tidemmps.window import glyphs
+from tidemmps.recorders.glyphs import ARC_RADIUS_FRACTION, block_size, load_scales, torque_arc
 from tidemmps.window.viewport import Viewport
 
 BACKGROUND = 0x15151C
@@ -31,9 +31,11 @@ MOUND_TINT = np.array([150, 100, 50])
 BLOCK_COLOR = 0xF0F0F0
 FIXED_BLOCK_COLOR = 0x8C8CB4
 SELECTED_COLOR = 0xFFD21E
-FLUID_FORCE_COLOR = 0x00E6FF  # the water's load that the block feels: alpha_b x pressure + drag reaction
-CONTACT_FORCE_COLOR = 0xFF3C3C
-TORQUE_COLOR = 0xFF9600
+# The glyph colours of the rerun recording (tidemmps.recorders.rerun), so that both read alike.
+PRESSURE_FORCE_COLOR = 0x00D7FF  # cyan: the band pressure force the block feels (after alpha_b)
+DRAG_FORCE_COLOR = 0xFF78C8      # pink: the overlap drag's reaction
+CONTACT_FORCE_COLOR = 0xF02828   # red: the contact resultant
+TORQUE_COLOR = 0xFFDC00          # yellow: the net torque
 COLOR_BAR_STEPS = 48
 WORLD_AREA = (0.0, 0.9, 0.0, 0.9)  # the world view; the top strip has the status, the right strip the colour bar
 COLOR_BAR = (0.925, 0.945, 0.12, 0.78)  # (u0, u1, v0, v1)
@@ -117,16 +119,13 @@ def block_outline(outline, center, angle: float) -> np.ndarray:
 class Layout:
     """What stays fixed over a run: the viewport, the glyph scales, the colour scales, the walls that do not move."""
 
-    def __init__(self, info: RunInfo, size: tuple[int, int], *, density: float, gravity: float,
-                 speed_max: float):
+    def __init__(self, info: RunInfo, size: tuple[int, int], *, speed_max: float):
         self.info, self.size = info, size
         x0, x1, z0, z1 = world_bounds(info)
         margin = BOUNDS_MARGIN * max(x1 - x0, z1 - z0)
         self.viewport = Viewport((x0 - margin, x1 + margin, z0 - margin, z1 + margin), size, WORLD_AREA)
         self.scales = {"pressure": float(info.pressure_color_max), "speed": max(float(speed_max), 1e-6)}
-        outlines = [spec.outline for spec in info.blocks]
-        self.force_scale = glyphs.force_scale(outlines, density, gravity) if outlines else 0.0
-        self.density, self.gravity = density, gravity
+        self.glyph_scales = load_scales(info) if info.blocks else None
         self.radius_px = max(1.0, PARTICLE_RADIUS_SPACINGS * info.particle_spacing * self.viewport.pixels_per_metre)
         self.wall_radius_px = max(1.0, WALL_RADIUS_SPACINGS * info.particle_spacing * self.viewport.pixels_per_metre)
         kind = np.asarray(info.particle_kind)
@@ -186,8 +185,8 @@ def compose(layout: Layout, frame: Snapshot, controls, status: list[str]) -> Pic
         if len(layout.moving):
             picture.circles.append(Circles(vp.to_screen(position[layout.moving]), WALL_COLOR, layout.wall_radius_px))
         if len(water):
-            picture.circles.append(Circles(vp.to_screen(position[water]),
-                                           particle_colors(layout, frame, controls.color_field, water), layout.radius_px))
+            colors = particle_colors(layout, frame, controls.color_field, water)
+            picture.circles.append(Circles(vp.to_screen(position[water]), colors, layout.radius_px))
     if info.blocks and frame.blocks is not None:
         add_blocks(picture, layout, frame, controls)
     add_color_bar(picture, layout, controls.color_field)
@@ -196,38 +195,39 @@ def compose(layout: Layout, frame: Snapshot, controls, status: list[str]) -> Pic
 
 
 def add_blocks(picture: Picture, layout: Layout, frame: Snapshot, controls) -> None:
-    """Outlines at the frame's poses; per free block the fluid-force arrow, the contact-force arrow and the torque
-    arc, from the centroid."""
+    """Outlines at the frame's poses; per free block, from its centroid, the arrows of the pressure force (after
+    α_b), the drag reaction and the contact resultant, and the arc of the net torque, at the run's glyph scales
+    (``tidemmps.recorders.glyphs``, the recording's)."""
     vp, info, state = layout.viewport, layout.info, frame.blocks
     selected = controls.selected_block
     for index, (spec, outline) in enumerate(zip(info.blocks, layout.block_outlines(state))):
         color = SELECTED_COLOR if index == selected else (FIXED_BLOCK_COLOR if spec.fixed else BLOCK_COLOR)
         picture.segments.append(_closed(vp.to_screen(outline), color, 2.5 if index == selected else 1.5))
-    free = np.array([not spec.fixed for spec in info.blocks])
-    if not free.any() or layout.force_scale <= 0:
+    free = np.flatnonzero([not spec.fixed for spec in info.blocks])
+    scales = layout.glyph_scales
+    if not len(free) or scales is None:
         return
     center = np.asarray(state.position, dtype=np.float64)[free]
     origin = vp.to_screen(center)
-    for force, color in ((state.external_force, FLUID_FORCE_COLOR), (state.contact_force, CONTACT_FORCE_COLOR)):
-        vector = vp.vector_to_screen(np.asarray(force, dtype=np.float64)[free] * layout.force_scale)
+    forces = [(np.asarray(state.contact_force, dtype=np.float64), CONTACT_FORCE_COLOR)]
+    if frame.loads is not None:
+        forces.insert(0, (info.alpha_b * np.asarray(frame.loads.pressure_force, dtype=np.float64),
+                          PRESSURE_FORCE_COLOR))
+        if info.drag_reaction:
+            forces.insert(1, (np.asarray(frame.loads.drag_force, dtype=np.float64), DRAG_FORCE_COLOR))
+    else:
+        forces.insert(0, (np.asarray(state.external_force, dtype=np.float64), PRESSURE_FORCE_COLOR))
+    for force, color in forces:
+        vector = vp.vector_to_screen(force[free] * scales.force)
         picture.segments.append(Segments(origin, origin + vector, color, 2.0, arrow=True))
-    torque = (np.asarray(state.external_torque) + np.asarray(state.contact_torque))[free]
-    sweep = glyphs.torque_sweep_deg(torque, [spec.outline for spec in info.blocks], layout.density, layout.gravity)
-    sizes = [math.sqrt(glyphs.outline_area(spec.outline)) for spec in np.asarray(info.blocks, dtype=object)[free]]
-    for c, degrees, size in zip(center, sweep, sizes):
-        add_arc(picture, vp, c, 0.45 * size, float(degrees))
-
-
-def add_arc(picture: Picture, vp: Viewport, center, radius: float, degrees: float) -> None:
-    """A circular arc about ``center`` from straight up, sweeping ``degrees`` (counter-clockwise positive), with an
-    arrowhead at its end; nothing below 2°."""
-    if abs(degrees) < 2.0:
-        return
-    count = max(2, int(abs(degrees) / 10) + 1)
-    angles = math.pi / 2 + np.radians(np.linspace(0.0, degrees, count + 1))
-    points = vp.to_screen(np.asarray(center) + radius * np.column_stack([np.cos(angles), np.sin(angles)]))
-    picture.segments.append(Segments(points[:-2], points[1:-1], TORQUE_COLOR, 2.0))
-    picture.segments.append(Segments(points[-2:-1], points[-1:], TORQUE_COLOR, 2.0, arrow=True))
+    torque = np.asarray(state.external_torque, dtype=np.float64) + np.asarray(state.contact_torque, dtype=np.float64)
+    for b in free:
+        points = vp.to_screen(torque_arc(state.position[b], ARC_RADIUS_FRACTION * block_size(info.blocks[b]),
+                                         torque[b] * scales.torque))
+        if len(points) > 3 and np.ptp(points[:-3], axis=0).max() > 0:
+            arc, head = points[:-3], points[-3:]
+            picture.segments.append(Segments(arc[:-1], arc[1:], TORQUE_COLOR, 2.0))
+            picture.segments.append(Segments(head[[0, 2]], head[[1, 1]], TORQUE_COLOR, 2.0))
 
 
 def add_color_bar(picture: Picture, layout: Layout, field_name: str) -> None:
@@ -254,22 +254,19 @@ def add_text(picture: Picture, layout: Layout, frame: Snapshot, controls, status
     lines = [Text(line, (0.01, 0.99), 15) for line in status]
     if controls.show_help or controls.paused:
         lines.append(Text(KEY_HELP, (0.01, 0.0), 13, DIM_TEXT_COLOR))
-    if layout.info.blocks and layout.force_scale > 0:
+    scales = layout.glyph_scales
+    if scales is not None:
+        drag = "pink the drag, " if layout.info.coupled and layout.info.drag_reaction else ""
         lines.append(Text(
-            f"arrows from block centroids, 1 cm per {0.01 / layout.force_scale:.3g} N/m: cyan the water's force "
-            f"(alpha_b x pressure + drag), red the contacts; orange arc the torque, 90 deg per "
-            f"{torque_reference(layout):.3g} N m/m", (0.01, 0.0), 13, DIM_TEXT_COLOR))
+            f"arrows from block centroids, 1 cm = {0.01 / scales.force:.3g} N/m: cyan the pressure force (after "
+            f"alpha_b = {layout.info.alpha_b:g}), {drag}red the contacts; yellow arc the net torque, "
+            f"{scales.torque:.3g} deg per N m/m (counter-clockwise +)", (0.01, 0.0), 13, DIM_TEXT_COLOR))
     lines += [Text(line, (0.01, 0.0), 13, SELECTED_COLOR) for line in selection_lines(layout, frame, controls)]
     y = 0.99
     for text in lines:
         text.pos = (text.pos[0], y)
         y -= 0.03 if text.size > 13 else 0.026
     picture.texts.extend(lines)
-
-
-def torque_reference(layout: Layout) -> float:
-    force, size = glyphs.reference_force([s.outline for s in layout.info.blocks], layout.density, layout.gravity)
-    return force * size
 
 
 def selection_lines(layout: Layout, frame: Snapshot, controls) -> list[str]:

@@ -24,8 +24,9 @@ SAVED_FILE = "play_{:04d}.png"
 
 
 class Player:
-    """Plays the run that ``start_run()`` builds (a ``tidemmps.commands.run.RecordedRun``) on ``canvas``; ``frame_dir``: every drawn frame also to
-    ``frame_dir/frame_NNNN.png``; ``max_frames``: stop after that many (0: no limit)."""
+    """Plays the run that ``start_run()`` builds (a ``tidemmps.commands.run.RecordedRun``) on ``canvas``;
+    ``frame_dir``: every drawn frame also to ``frame_dir/frame_NNNN.png``; ``max_frames``: stop after that many (0: no
+    limit)."""
 
     def __init__(self, start_run: Callable[[], object], canvas, *, steps_per_frame: int = 0,
                  max_frames: int = 0, frame_dir: Path | None = None, save_dir: Path = Path(".")):
@@ -46,8 +47,7 @@ class Player:
         self.run = self.start_run()
         scene = self.run.scene
         speed = math.sqrt(2.0 * scene.physics.gravity * max(self.run.info.domain[3] - self.run.info.domain[2], 1e-9))
-        self.layout = Layout(self.run.info, self.canvas.size, density=scene.physics.density,
-                             gravity=scene.physics.gravity, speed_max=speed)
+        self.layout = Layout(self.run.info, self.canvas.size, speed_max=speed)
         if controls is not None:
             controls.selected_block = controls.selected_particle = None
             self.controls = controls
