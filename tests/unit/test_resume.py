@@ -16,12 +16,12 @@ import pytest
 
 from tests.conftest import REPO
 from tests.tools.compare_runs import datasets
-from tests.unit.test_cli_and_recordings import tidemmps
+from tests.unit.test_cli_and_recordings import tidemmps, verify_rrd
 
-CASES = {  # scene -> (overrides, steps before the stop)
-    "dam_break": (["time.stop=0.016", "output.interval=0.004"], 40),
+CASES = {  # scene -> (overrides, steps before the stop); the block scene also writes and resumes its rerun file
+    "dam_break": (["time.stop=0.016", "output.interval=0.004", "output.rerun=false"], 40),
     "dam_break_block": (["time.stop=0.08", "output.interval=0.01"], 50),
-    "coupled_wall": (["time.stop=0.4", "output.interval=0.05"], 60),
+    "coupled_wall": (["time.stop=0.4", "output.interval=0.05", "output.rerun=false"], 60),
 }
 
 
@@ -48,7 +48,7 @@ def assert_identical(a_path, b_path):
 @pytest.mark.parametrize("scene", CASES)
 def test_a_resumed_run_is_bit_identical_to_an_uninterrupted_one(scene, tmp_path):
     overrides, steps = CASES[scene]
-    common = ["--threads", 1, "--quiet", *sets([*overrides, "output.rerun=false", "output.checkpoint_interval=1"])]
+    common = ["--threads", 1, "--quiet", *sets([*overrides, "output.checkpoint_interval=1"])]
     whole = run_cli("run", scene, "--out", tmp_path / "whole", *common)
     assert whole.returncode == 0, whole.stderr
     part = run_cli("run", scene, "--out", tmp_path / "part", *common, env=env_with(TIDEMMPS_MAX_STEPS=str(steps)))
@@ -59,6 +59,15 @@ def test_a_resumed_run_is_bit_identical_to_an_uninterrupted_one(scene, tmp_path)
     summary = json.loads((tmp_path / "part" / "run.json").read_text())
     assert summary["status"] == "completed" and summary["resumed_from_s"] > 0
     assert_identical(tmp_path / "whole" / "run.h5", tmp_path / "part" / "run.h5")
+    if "output.rerun=false" not in overrides:  # one recording: both parts merged, every step in it
+        from rerun.chunk import RrdReader
+
+        assert not (tmp_path / "part" / "run.rrd.resumed").exists()
+        verify_rrd(tmp_path / "part" / "run.rrd")
+        batches = [chunk.to_record_batch() for chunk in RrdReader(tmp_path / "part" / "run.rrd").stream().filter(
+                   content="/solver/dt").to_chunks()]
+        steps = [step for b in batches if "step" in b.schema.names for step in b.column("step").to_pylist()]
+        assert sorted(set(steps)) == list(range(1, summary["steps"] + 1))
 
 
 def wait_for_frames(path, frames, process, timeout=120):

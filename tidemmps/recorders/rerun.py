@@ -56,7 +56,10 @@ from __future__ import annotations
 
 import datetime
 import math
+import os
 import socket
+import subprocess
+import sys
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -178,10 +181,29 @@ class RerunRecorder(Recorder):
         self._info: RunInfo | None = None
         self._radius = 0.0
         self._scales: LoadScales | None = None
+        self._resumed: Path | None = None  # the part a resumed run writes, merged into ``path`` on close
         self._weight = np.zeros((0, 2))
         self._note_shown = False
 
     def open(self, info: RunInfo) -> None:
+        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+        self._start(info, f"{info.run_name}-{stamp}", self.path)
+
+    def mark(self) -> dict:
+        """The recording id: a resumed run continues the same recording."""
+        return {"recording_id": self.recording_id}
+
+    def resume(self, info: RunInfo, mark: object) -> None:
+        """Continue the recording of ``mark`` into ``run.rrd.resumed``, merged into ``run.rrd`` on ``close``.
+
+        An .rrd cannot be cut back: frames the interrupted process logged after the checkpoint stay in it, and at
+        equal times the viewer shows the resumed run's (logged later, so newer)."""
+        if not isinstance(mark, dict) or "recording_id" not in mark:
+            raise ValueError(f"{self.path}: the checkpoint has no rerun mark")
+        self._resumed = self.path.with_name(self.path.name + ".resumed")
+        self._start(info, str(mark["recording_id"]), self._resumed)
+
+    def _start(self, info: RunInfo, recording_id: str, path: Path) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._info = info
         kind = np.asarray(info.particle_kind)
@@ -189,12 +211,11 @@ class RerunRecorder(Recorder):
         self._scales = load_scales(info) if info.blocks else None
         # the weight of every free block, (0, -m g) [N/m]; a fixed block's is carried by whatever holds it
         self._weight = np.array([[0.0, 0.0 if spec.fixed else -spec.mass * info.gravity] for spec in info.blocks])
-        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-        self.recording_id = f"{info.run_name}-{stamp}"
+        self.recording_id = recording_id
 
         rec = self._rec = rr.RecordingStream(info.app_id, recording_id=self.recording_id)
         rec.set_log_time_enabled(False)
-        sinks: list = [rr.FileSink(str(self.path))]
+        sinks: list = [rr.FileSink(str(path))]
         if self.live:
             if viewer_listening(self.port):
                 sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{self.port}/proxy"))
@@ -461,6 +482,8 @@ class RerunRecorder(Recorder):
         rec, self._rec = self._rec, None
         if rec is not None:
             rec.disconnect()  # writes the footer; without it readers cannot index the file
+        if self._resumed is not None and self._resumed.is_file():
+            merge_recordings(self.path, self._resumed)
 
     def _require_open(self) -> rr.RecordingStream:
         if self._rec is None:
@@ -600,6 +623,22 @@ def legend_markdown(info: RunInfo) -> str:
 
 
 # ---------------------------------------------------------------- series and layout
+
+def merge_recordings(path: Path, part: Path) -> None:
+    """``path`` followed by ``part``, as one .rrd at ``path`` (``rerun rrd merge``; an earlier file without its
+    footer, from a killed process, is read as far as it goes); ``part`` is removed. If the merge fails, both files
+    stay and a warning says so."""
+    merged = path.with_name(path.name + ".merged")
+    inputs = [str(p) for p in (path, part) if p.is_file()]
+    result = subprocess.run([sys.executable, "-m", "rerun", "rrd", "merge", "--continue-on-error", *inputs, "-o",
+                             str(merged)], capture_output=True, text=True, env={**os.environ, "CI": "1"})
+    if result.returncode != 0 or not merged.is_file():
+        warnings.warn(f"could not merge {part} into {path} ({result.stderr.strip()[-200:]}); both are kept",
+                      RuntimeWarning, stacklevel=2)
+        return
+    os.replace(merged, path)
+    part.unlink()
+
 
 def block_quantities(info: RunInfo) -> dict[str, str]:
     """The per-block series of this run: pose and contacts, and the fluid-load parts when blocks are in water."""
