@@ -122,3 +122,9 @@ TOUCH_DOWN_GAP = 0.001  # [m] "touched down": the centroid within this of its re
 # C_A = 1.36 for a rectangle of side ratio 2 moving normal to its long side (DNV-RP-C205, table A-1).
 DRAG_RECTANGLE_2_1 = 2.7
 ADDED_MASS_RECTANGLE_2_1 = 1.36
+
+# Issue 17, the soak: blocks resting on the mound under still water (scenes/soak_mound_blocks.toml, 60 s
+# documented in docs/checkpoints.md; the test runs a part of it).
+SOAK_CREEP_D0 = 0.01  # [d0] largest block displacement after settling
+SOAK_LEVEL_REL = 0.005  # mean level of the three gauges against the fill level, relative to the depth
+SOAK_TEST_TIME = 3.0  # [s] simulated in the test (settled from 1 s)
