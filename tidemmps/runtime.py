@@ -43,7 +43,8 @@ class ActiveRuntime:
 
     @property
     def fell_back(self) -> bool:
-        return self.requested.arch != "gpu" and self.arch != self.requested.arch
+        """A GPU backend was asked for (``gpu`` included) and the CPU runs."""
+        return self.requested.arch != "cpu" and self.arch == "cpu"
 
 
 _active: ActiveRuntime | None = None

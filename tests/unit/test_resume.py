@@ -186,3 +186,21 @@ def test_a_run_gone_bad_stops_at_once_keeping_its_last_frame_and_checkpoint_and_
     assert "\ndt = 0.001\n" in (out / "scene.resolved.toml").read_text()  # the change is the run's scene now
     result = run_cli("run", "--resume", out, "--set", "mps.particle_spacing=0.01")
     assert result.returncode == 2 and "cannot change when resuming" in result.stderr
+
+
+def test_a_resume_that_cannot_fit_its_files_is_one_line_exit_2_and_touches_nothing(tmp_path):
+    out = tmp_path / "run"
+    first = run_cli("run", "dam_break", "--out", out, "--threads", 1, "--quiet", *sets([
+        "time.stop=0.004", "output.interval=0.002", "output.checkpoint_interval=1"]))
+    assert first.returncode == 0, first.stderr
+    rows = h5py.File(out / "run.h5")["time"].shape[0]
+    (out / "run.h5").rename(tmp_path / "moved.h5")  # the run's file is gone: nothing is created in its place
+    result = run_cli("run", "--resume", out, "--set", "time.stop=0.008")
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert "--resume" in result.stderr and not (out / "run.h5").exists()
+    (tmp_path / "moved.h5").rename(out / "run.h5")
+    (out / "checkpoint.pkl").write_bytes(b"not a pickle")
+    result = run_cli("run", "--resume", out)
+    assert result.returncode == 2 and "unreadable checkpoint" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert h5py.File(out / "run.h5")["time"].shape[0] == rows

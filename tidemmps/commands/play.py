@@ -48,7 +48,11 @@ def command(args) -> int:
 
     frames = args.frames or (OFFSCREEN_FRAMES if args.offscreen is not None else 0)
     if args.offscreen is not None:
-        args.offscreen.mkdir(parents=True, exist_ok=True)
+        try:
+            args.offscreen.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise SceneError(str(args.offscreen), "--offscreen", f"cannot write here ({exc.strerror or exc})") \
+                from None
     player_canvas = GuiCanvas(size, offscreen=args.offscreen is not None, title=f"tidemmps play {scene.name}")
     player = Player(start_run, player_canvas, steps_per_frame=args.steps_per_frame, max_frames=frames,
                     frame_dir=args.offscreen, save_dir=args.offscreen or args.out or Path("."))

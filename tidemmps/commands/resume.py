@@ -17,8 +17,10 @@ from tidemmps.scene.loader import scene_from_dict
 from tidemmps.simulation import checkpoint as checkpoints
 from tidemmps.version import __version__
 
+# Not output.interval: the frame schedule counts in units of its interval, so another one would leave a gap or a
+# burst of frames at the resume.
 RESUMABLE_KEYS = ("time.stop", "time.dt", "time.courant", "time.wall_time_limit", "mps.solver_tolerance",
-                  "mps.solver_max_iterations", "output.interval", "output.checkpoint_interval")
+                  "mps.solver_max_iterations", "output.checkpoint_interval", "output.checkpoint_wall_interval")
 
 
 def _key(override: str) -> str:
@@ -47,8 +49,9 @@ def load_resume(run_dir: Path, overrides, threads: int, precision: str) -> tuple
                              f"{', '.join(RESUMABLE_KEYS)}); start a new run instead")
     try:
         payload = checkpoints.read(path)
-    except (checkpoints.CheckpointError, OSError, EOFError, ValueError) as exc:
-        raise SceneError(str(path), "--resume", f"unreadable checkpoint ({exc})") from None
+    except Exception as exc:  # a truncated or foreign file, or one whose classes this version no longer has
+        raise SceneError(str(path), "--resume", f"unreadable checkpoint ({type(exc).__name__}: {exc}); a "
+                         "checkpoint is read by the tidemmps version that wrote it") from None
     if payload["package_version"] != __version__:
         raise SceneError(str(path), "--resume", f"written by tidemmps {payload['package_version']}, this is "
                          f"{__version__}: resume with that version")
@@ -60,6 +63,9 @@ def load_resume(run_dir: Path, overrides, threads: int, precision: str) -> tuple
     if _without_resumable(saved.model_dump(mode="json")) != _without_resumable(scene.model_dump(mode="json")):
         raise SceneError(str(scene_file), "--resume", "differs from the scene of the checkpoint (edited since?); "
                          "start a new run instead")
+    if scene.time.stop < payload["time"]:
+        raise SceneError("command line", "time.stop", f"{scene.time.stop:g} s is before the checkpoint's "
+                         f"t = {payload['time']:.6g} s")
     if threads != payload["threads"]:
         print(f"warning: the run used --threads {payload['threads']}; with --threads {threads} the rest of the run "
               "is not bit-identical to an uninterrupted one (parallel sums add in another order)", flush=True)

@@ -26,10 +26,10 @@ from tidemmps.recorders import HDF5_FILE_NAME, RERUN_FILE_NAME, open_recorders
 from tidemmps.recorders.hdf5 import write_table
 from tidemmps.recorders.live_viewer import start_viewer
 from tidemmps.scene import load_scene, scene_path, write_resolved
-from tidemmps.scene.loader import resolved_toml
 from tidemmps.scene.build import build_simulation
 from tidemmps.scene.describe import describe
 from tidemmps.scene.geometry import particle_set
+from tidemmps.scene.loader import resolved_toml
 from tidemmps.scene.run_info import run_info
 from tidemmps.scene.settings import run_settings
 from tidemmps.scene.waves import maker_period
@@ -169,12 +169,13 @@ class RecordedRun:
                     live = False
             if resume is None:
                 prepare_out_dir(self.out_dir, earlier)
-            write_resolved(scene, self.out_dir / "scene.resolved.toml")  # on resume: with its --set changes
+                write_resolved(scene, self.out_dir / "scene.resolved.toml")
             try:
                 self.recorders = open_recorders(self.out_dir, self.info, rerun=self.plan.rerun, hdf5=self.plan.hdf5,
                                                 live=live, resume=None if resume is None else resume["recorders"])
-            except OSError as exc:
-                raise SceneError(str(self.out_dir), "--out", f"cannot write the run's files ({exc})") from None
+            except (OSError, ValueError) as exc:
+                key = "--out" if resume is None else "--resume"
+                raise SceneError(str(self.out_dir), key, f"cannot open the run's files ({exc})") from None
             self.statistics = add_output(self.simulation, self.recorders, self.plan.interval)
             if scene.output.checkpoint_interval > 0:
                 self.simulation.add_callback(PeriodicCheckpoint(self), TimeReached(scene.output.checkpoint_interval))
@@ -187,7 +188,15 @@ class RecordedRun:
         self.built_values = checkpoints.capture_simulation(self.simulation, fields=False)
         if resume is not None:
             changed = checkpoints.settings_changed(self.built_values, resume["built_values"])
-            checkpoints.restore_simulation(self.simulation, resume["state"], keep=changed)
+            try:
+                checkpoints.restore_simulation(self.simulation, resume["state"], keep=changed)
+            except checkpoints.CheckpointError as exc:
+                if self.recorders is not None:
+                    self.recorders.close(f"failed: {exc}")
+                raise SceneError(str(self.out_dir), "--resume", f"the checkpoint does not fit this build ({exc})") \
+                    from None
+            if record:  # the run's scene is now the one with its --set changes
+                write_resolved(scene, self.out_dir / "scene.resolved.toml")
         self.last_checkpoint: float | None = self.resumed_from
         self._closed = False
 
@@ -208,6 +217,7 @@ class RecordedRun:
             "arch": self.config.arch, "recorders": self.recorders.mark(), "built_values": self.built_values,
             "state": checkpoints.capture_simulation(sim),
         }
+        payload["state"][("wall_time",)] = ("value", sim.elapsed_wall_time())  # including the run() under way
         checkpoints.write_atomically(self.checkpoint_path, payload)
         self.last_checkpoint = sim.time
 
@@ -257,8 +267,12 @@ class RecordedRun:
         if pickup:
             summary["block_pickup"] = pickup
             if self.record and plan.hdf5 and (out_dir / HDF5_FILE_NAME).exists():
-                for name, rows in pickup.items():
-                    write_table(out_dir / HDF5_FILE_NAME, f"blocks/pickup/{name}", rows)
+                try:
+                    for name, rows in pickup.items():
+                        write_table(out_dir / HDF5_FILE_NAME, f"blocks/pickup/{name}", rows)
+                except (OSError, RuntimeError) as exc:  # a full disk: run.json still gets the table
+                    print(f"warning: could not add the pick-up table to {out_dir / HDF5_FILE_NAME}: {exc}",
+                          file=sys.stderr)
         if self.record:
             try:
                 (out_dir / "run.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -305,10 +319,11 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
                       precision=precision, threads=threads, overwrite=overwrite, resume=resume)
     simulation = run.simulation
     status = "completed"
-    try:
-        with Interrupts(simulation) as interrupts:
+    with Interrupts(simulation) as interrupts:
+        try:
             simulation.run(max_steps=max_steps)
-            if interrupts.received is not None:
+            received = interrupts.received  # read once: a signal during what follows does not change the ending
+            if received is not None:
                 run.write_checkpoint()
                 status = (f"interrupted by {interrupts.name} at t = {simulation.time:.6g} s (step "
                           f"{simulation.iteration}); resume with: tidemmps run --resume {run.out_dir}")
@@ -316,24 +331,29 @@ def run_scene(scene, out_dir: Path | None = None, *, live: bool = False, progres
                 status = f"stopped: {simulation.stop_reason}"
             elif not run.at_end:
                 status = f"stopped: {MAX_STEPS_ENV}={max_steps} steps reached"
-            if run.scene.output.checkpoint_interval > 0 and interrupts.received is None:
-                run.write_checkpoint()  # the last state: --resume with a later time.stop runs it further
-    except OSError as exc:  # the output, not the physics: stop, keep what was written
-        run.fail(exc)
-        raise OutputError(f"{run.out_dir}: cannot write the run's files ({exc}); what was written is kept") from None
-    except SimulationError as exc:  # the physics: the last good frame is in the files, the last checkpoint kept
-        run.fail(exc)
-        if run.last_checkpoint is None:
+            if received is None and (run.scene.output.checkpoint_interval > 0 or simulation.stop_reason):
+                run.write_checkpoint()  # the last state: a run stopped early, or run further with a later stop
+        except OSError as exc:  # the output, not the physics: stop, keep what was written
+            interrupts.closing = True
+            run.fail(exc)
+            raise OutputError(f"{run.out_dir}: cannot write the run's files ({exc}); what was written is kept") \
+                from None
+        except SimulationError as exc:  # the physics: the last good frame is in the files, the last checkpoint kept
+            interrupts.closing = True
+            run.fail(exc)
+            if run.last_checkpoint is None:
+                raise
+            raise SimulationError(f"{exc}; the last checkpoint (t = {run.last_checkpoint:.6g} s) is kept: change the "
+                                  f"setting and continue with tidemmps run --resume {run.out_dir} --set KEY=VALUE") \
+                from None
+        except BaseException as exc:  # the files still close and say so, then it propagates
+            interrupts.closing = True
+            run.fail(exc)
             raise
-        raise SimulationError(f"{exc}; the last checkpoint (t = {run.last_checkpoint:.6g} s) is kept: change the "
-                              f"setting and continue with tidemmps run --resume {run.out_dir} --set KEY=VALUE") \
-            from None
-    except BaseException as exc:  # the files still close and say so, then it propagates
-        run.fail(exc)
-        raise
-    summary = run.close(status)
-    if interrupts.received is not None:
-        raise RunInterrupted(status, EXIT_STATUS[interrupts.received])
+        interrupts.closing = True  # closing the files is not interrupted
+        summary = run.close(status)
+    if received is not None:
+        raise RunInterrupted(status, EXIT_STATUS[received])
     return summary
 
 

@@ -44,10 +44,13 @@ class RecorderSet(Recorder):
         resumed: list[Recorder] = []
         try:
             for recorder, one in zip(self.recorders, marks):
+                resumed.append(recorder)  # closed too if its own resume fails half-way
                 recorder.resume(info, one)
-                resumed.append(recorder)
         except BaseException as exc:
-            RecorderSet(resumed).close(f"failed: {exc}")
+            try:
+                RecorderSet(resumed).close(f"failed: {exc}")
+            except Exception as close_error:  # the resume's own error is the one to report
+                _log.error("closing recorders after a failed resume also failed: %s", close_error)
             raise
 
     def record_steps(self, steps: Sequence[StepStats]) -> None:
@@ -66,7 +69,7 @@ class RecorderSet(Recorder):
         for recorder in self.recorders:
             try:
                 recorder.close(status)
-            except Exception as exc:  # keep closing the others; the files they hold matter more
+            except BaseException as exc:  # keep closing the others; the files they hold matter more
                 _log.error("closing %s failed: %s", type(recorder).__name__, exc)
                 first = first or exc
         if first is not None:

@@ -9,6 +9,7 @@ The layout is documented in ``docs/output.md``; :mod:`tidemmps.recorders.hdf5_re
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -126,9 +127,14 @@ class HDF5Recorder(Recorder):
         f.flush()
 
     def mark(self) -> dict[str, int]:
-        """The length of every growing dataset (path -> rows), after a flush."""
+        """The length of every growing dataset (path -> rows), after a flush that reaches the disk (the checkpoint
+        that holds the mark is fsynced too)."""
         f = self._require_file()
         f.flush()
+        try:
+            os.fsync(f.id.get_vfd_handle())
+        except (OSError, TypeError, ValueError):  # a driver without a file descriptor: the flush must do
+            pass
         lengths: dict[str, int] = {}
 
         def visit(name, item):
@@ -143,18 +149,23 @@ class HDF5Recorder(Recorder):
         if not isinstance(mark, dict):
             raise ValueError(f"{self.path}: the checkpoint has no HDF5 mark")
         self._info = info
-        f = self._file = h5py.File(self.path, "a")
-        if f.attrs.get("format") != FORMAT:
+        if not self.path.is_file():
+            raise ValueError(f"{self.path} is missing")
+        f = h5py.File(self.path, "r+")
+        try:  # every mark checked before any dataset is cut
+            if f.attrs.get("format") != FORMAT:
+                raise ValueError(f"{self.path} is not a {FORMAT} file")
+            for name, rows in mark.items():
+                if name not in f:
+                    raise ValueError(f"{self.path}: /{name} is missing (the file changed since the checkpoint)")
+                if f[name].shape[0] < rows:
+                    raise ValueError(f"{self.path}: /{name} has {f[name].shape[0]} rows, the checkpoint {rows}")
+        except BaseException:
             f.close()
-            self._file = None
-            raise ValueError(f"{self.path} is not a {FORMAT} file")
+            raise
+        self._file = f
         for name, rows in mark.items():
-            if name not in f:
-                raise ValueError(f"{self.path}: /{name} is missing (the file changed since the checkpoint)")
-            dataset = f[name]
-            if dataset.shape[0] < rows:
-                raise ValueError(f"{self.path}: /{name} has {dataset.shape[0]} rows, the checkpoint {rows}")
-            dataset.resize(rows, axis=0)
+            f[name].resize(rows, axis=0)
         f.attrs["status"] = "running"
         f.flush()
 

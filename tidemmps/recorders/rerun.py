@@ -57,7 +57,6 @@ from __future__ import annotations
 import datetime
 import math
 import os
-import socket
 import subprocess
 import sys
 import warnings
@@ -82,12 +81,11 @@ from tidemmps.recorders.glyphs import (
     load_scales,
     torque_arc,
 )
+from tidemmps.recorders.live_viewer import DEFAULT_PORT, listening
 
-__all__ = ["RerunRecorder", "viewer_listening", "build_blueprint", "solver_series", "DEFAULT_PORT", "view_bounds",
+__all__ = ["RerunRecorder", "build_blueprint", "solver_series", "DEFAULT_PORT", "view_bounds",
            "colorbar_geometry", "legend_markdown", "display_unit", "block_series_colors"]
 
-DEFAULT_PORT = 9876
-VIEWER_PROBE_TIMEOUT_S = 0.2
 WAVE_COLOR = (60, 130, 230)
 BED_COLOR = (140, 110, 70)
 GAUGE_COLOR = (230, 80, 60)
@@ -155,16 +153,6 @@ _Z_UP = [1.0, -1.0, 1.0]
 _DEGREES = 180.0 / math.pi
 
 
-def viewer_listening(port: int = DEFAULT_PORT, host: str = "127.0.0.1",
-                     timeout: float = VIEWER_PROBE_TIMEOUT_S) -> bool:
-    """Whether something accepts TCP connections on host:port within ``timeout`` seconds."""
-    try:
-        with socket.create_connection((host, port), timeout=timeout):
-            return True
-    except OSError:
-        return False
-
-
 class RerunRecorder(Recorder):
     """Writes ``path`` (always) and, with ``live=True``, streams to a viewer on 127.0.0.1:``port`` if one listens.
 
@@ -201,6 +189,8 @@ class RerunRecorder(Recorder):
         if not isinstance(mark, dict) or "recording_id" not in mark:
             raise ValueError(f"{self.path}: the checkpoint has no rerun mark")
         self._resumed = self.path.with_name(self.path.name + ".resumed")
+        if self._resumed.is_file():  # an earlier resume that never merged (killed): keep its frames first
+            merge_recordings(self.path, self._resumed)
         self._start(info, str(mark["recording_id"]), self._resumed)
 
     def _start(self, info: RunInfo, recording_id: str, path: Path) -> None:
@@ -217,7 +207,7 @@ class RerunRecorder(Recorder):
         rec.set_log_time_enabled(False)
         sinks: list = [rr.FileSink(str(path))]
         if self.live:
-            if viewer_listening(self.port):
+            if listening(self.port):
                 sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{self.port}/proxy"))
                 self.streaming = True
             else:

@@ -194,11 +194,15 @@ def write_atomically(path: Path, payload: dict) -> None:
     that ``path`` is always either the previous checkpoint or the new one, whole."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        pickle.dump(payload, f, protocol=5)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            pickle.dump(payload, f, protocol=5)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # a full disk leaves the previous checkpoint, whole, and nothing half-written
+        raise
     try:  # the rename itself is durable once the folder is synced
         fd = os.open(path.parent, os.O_RDONLY)
         try:

@@ -1,6 +1,7 @@
 """Ctrl-C and SIGTERM during a run: the first one asks the loop to stop after the current step (so that the run can
 write a checkpoint and close its files), a second one stops at once (``KeyboardInterrupt``; the files are still
-closed by whoever opened them).
+closed by whoever opened them). Once the run has begun closing its files (``closing``), signals are ignored until
+that is done.
 
 Handlers are installed only in the main thread (a Dask worker runs runs in threads, where Python allows none) and
 the previous ones are put back on exit.
@@ -21,6 +22,7 @@ class Interrupts:
     def __init__(self, sim):
         self.sim = sim
         self.received: int | None = None
+        self.closing = False  # set while the run closes its files: further signals are ignored until they are closed
         self._previous: dict[int, object] = {}
 
     @property
@@ -28,6 +30,8 @@ class Interrupts:
         return SIGNALS.get(self.received, "")
 
     def _handle(self, signum, frame) -> None:
+        if self.closing:
+            return
         if self.received is not None:
             raise KeyboardInterrupt(f"second {SIGNALS.get(signum, signum)}: stopping at once")
         self.received = signum

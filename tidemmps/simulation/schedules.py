@@ -60,8 +60,9 @@ class TimeInterval(Schedule):
 
 
 class TimeReached(Schedule):
-    """After the first step that reaches each multiple of ``interval`` [s] of simulated time (not at the start). The
-    loop does not land on these times, so a callback on this schedule (a checkpoint) leaves the steps as they are."""
+    """After the first step that reaches each ``interval`` [s] of simulated time after the start (the schedule's
+    ``start``; a resumed run starts it anew), not at the start itself. The loop does not land on these times, so a
+    callback on this schedule (a checkpoint) leaves the steps as they are."""
 
     def __init__(self, interval: float):
         if not interval > 0:

@@ -45,6 +45,7 @@ class Simulation:
         self.time = 0.0
         self.iteration = 0
         self.wall_time = 0.0
+        self._run_start: float | None = None
         self.last_step: StepStats | None = None
         self.stop_reason: str | None = None
         self.time_tolerance = TIME_TOLERANCE_REL * max(1.0, clock.stop)
@@ -171,7 +172,7 @@ class Simulation:
         self.time_tolerance = TIME_TOLERANCE_REL * max(1.0, stop)
         self._stop = stop
         first = self.iteration
-        start = wallclock.perf_counter()
+        start = self._run_start = wallclock.perf_counter()
         try:
             if not self._started:
                 self._start()
@@ -180,6 +181,13 @@ class Simulation:
                 self.step()
         finally:
             self.wall_time += wallclock.perf_counter() - start
+            self._run_start = None
+
+    def elapsed_wall_time(self) -> float:
+        """``wall_time`` including the ``run`` under way (a checkpoint written from a callback)."""
+        if self._run_start is None:
+            return self.wall_time
+        return self.wall_time + wallclock.perf_counter() - self._run_start
 
     def finish(self, status: str) -> None:
         """Tell every callback the run is over (flushes buffered output); call once, before closing recorders."""

@@ -16,6 +16,7 @@ import time as wallclock
 from collections.abc import Callable
 from pathlib import Path
 
+from tidemmps.simulation.interrupts import Interrupts
 from tidemmps.window.controls import Controls
 from tidemmps.window.picture import Layout, compose
 
@@ -58,6 +59,10 @@ class Player:
         self.state = self.run.simulation.state()
         self._rate = 0.0
 
+    def request_stop(self, reason: str) -> None:
+        """A first Ctrl-C or SIGTERM (``Interrupts``): quit after this frame, the files closed as on q."""
+        self.controls.requests.add("quit")
+
     # --- input ------------------------------------------------------------------------------------------------
     def handle(self, event: tuple) -> None:
         """One input event: ("key", name), ("click", (u, v)) in the window's unit square, or ("close",)."""
@@ -79,8 +84,8 @@ class Player:
         if c.take("quit"):
             return "quit from the window"
         if c.take("restart"):
-            self.summaries.append(self.run.close(f"stopped: restarted from the window at t = "
-                                                 f"{self.run.simulation.time:.4g} s"))
+            run, self.run = self.run, None  # closed: a failure to build the next one must not close it again
+            self.summaries.append(run.close(f"stopped: restarted from the window at t = {run.simulation.time:.4g} s"))
             self._open_run(c.steps_per_frame, c)
         steps = c.take_steps()
         failure = None
@@ -146,14 +151,19 @@ class Player:
     def play(self) -> dict:
         """Frames until the run ends, the user quits or the frame limit; closes the run's files and returns the last
         run's summary (``run.json``)."""
+        signals = Interrupts(self)
         try:
-            while True:
-                reason = self.tick()
-                if reason is not None:
-                    break
+            with signals:
+                while True:
+                    reason = self.tick()
+                    if reason is not None:
+                        break
         except BaseException as exc:
-            self.summaries.append(self.run.fail(exc))
+            if self.run is not None:
+                self.summaries.append(self.run.fail(exc))
             raise
+        if signals.received is not None and reason == "quit from the window":
+            reason = f"interrupted by {signals.name}"
         status = "completed" if self.run.at_end and self.run.simulation.stop_reason is None else None
         if status is None:
             stop = self.run.simulation.stop_reason
