@@ -58,9 +58,14 @@ def check_dem_stability(scene, shapes: list[BlockShape]) -> dict:
         return {"dt_dem_s": dt_dem, "critical_dt_s": math.inf, "critical_contact": "none (every block fixed)"}
     worst = min(limits, key=lambda limit: limit.critical_dt)
     if dt_dem > worst.critical_dt:
-        needed = math.ceil(scene.time.dt / worst.critical_dt)
         softer = ("dem.design_speed or dem.damping_ratio, or raise dem.design_overlap" if law.stiffness == "block"
                   else f"dem.alpha_k{worst.component[0]} or dem.alpha_c{worst.component[0]}")
+        if not worst.critical_dt > 0.0:  # the damping so far above the spring that the step rounds to 0
+            damping = "dem.damping_ratio" if law.stiffness == "block" else f"dem.alpha_c{worst.component[0]}"
+            raise SceneError(scene.source_path, "dem.substeps", f"the critical step of {worst.pair} "
+                             f"{worst.component} contacts rounds to 0 s (their damping dwarfs their spring): no "
+                             f"number of sub-steps is stable; lower {damping}")
+        needed = math.ceil(scene.time.dt / worst.critical_dt)
         raise SceneError(
             scene.source_path, "dem.substeps",
             f"dt_DEM = time.dt / dem.substeps = {dt_dem:.3g} s exceeds the critical step {worst.critical_dt:.3g} s "

@@ -11,7 +11,7 @@ from tidemmps.mps.lattice_constants import lattice_constants
 from tidemmps.mps.mound_law import mound_drag_coefficient
 from tidemmps.mps.stability import stability_warnings
 from tidemmps.scene import geometry
-from tidemmps.scene.build import check_dem_stability, check_physics
+from tidemmps.scene.build import check_dem_stability, check_interface_water, check_physics
 from tidemmps.scene.run_info import fluid_height
 from tidemmps.scene.settings import contact_law, coupling_settings, mps_settings
 from tidemmps.scene.wave_model import describe_wave_model
@@ -24,6 +24,8 @@ def describe(scene, particles=None) -> dict:
     check_physics(scene, shapes)
     waves = describe_waves(scene)
     particles = geometry.particle_set(scene) if particles is None else particles
+    if geometry.has_interface(scene):
+        check_interface_water(scene, particles)  # as the build does: check refuses what run would
     m, l0 = scene.mps, scene.mps.particle_spacing
     cn, cl = lattice_constants(m.radius_density, l0), lattice_constants(m.radius_laplacian, l0)
     height = fluid_height(particles, l0)

@@ -6,6 +6,8 @@ The one place where the scene's geometric tables become geometry objects; used b
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from tidemmps.contract.kinds import FLUID
@@ -128,6 +130,26 @@ def entry_shapes(entry, spacing: float) -> list[BlockShape]:
     if entry.kind == "rectangle":
         return [rectangle_shape(entry.name, entry.center, entry.width, entry.height, angle, spacing, **material)]
     return [polygon_shape(entry.name, entry.points, angle, spacing, **material)]
+
+
+def entry_size(entry, spacing: float) -> tuple[float, float]:
+    """(blocks, particles per block) that :func:`entry_shapes` would build for ``entry`` at d0 = ``spacing`` [m],
+    estimated without building them (at least the true numbers; ``inf`` where they overflow)."""
+    if not hasattr(entry, "kind"):  # a [[block_row]]: as many as fit along the line, or count, per layer
+        length = math.hypot(entry.end[0] - entry.start[0], entry.end[1] - entry.start[1])
+        fit = max(0.0, (length - entry.offset + entry.gap) / (entry.width + entry.gap))
+        blocks = entry.layers * (min(entry.count, fit) if entry.count else fit)
+        return blocks, (entry.width / spacing + 1) * (entry.height / spacing + 1)
+    if entry.kind == "rectangle":
+        return 1.0, (entry.width / spacing + 1) * (entry.height / spacing + 1)
+    xs, zs = [p[0] for p in entry.points], [p[1] for p in entry.points]
+    return 1.0, ((max(xs) - min(xs)) / spacing + 1) * ((max(zs) - min(zs)) / spacing + 1)
+
+
+def support_disc_count(points, spacing: float) -> float:
+    """The number of support discs :func:`~tidemmps.geometry.blocks.support_points` puts along ``points`` every
+    ``spacing`` [m] (at most; ``inf`` where it overflows)."""
+    return 1.0 + sum(max(1.0, math.hypot(b[0] - a[0], b[1] - a[1]) / spacing + 0.5) for a, b in zip(points, points[1:]))
 
 
 def block_shapes(scene) -> list[BlockShape]:

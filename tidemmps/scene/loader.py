@@ -19,7 +19,8 @@ from tidemmps.errors import SceneError
 from tidemmps.scene.base import inline_toml, table_model
 from tidemmps.scene.schema import LIST_VARIANTS, Scene
 
-_INDEX = re.compile(r"\[(\d+)\]")
+_INDEX = re.compile(r"\[([0-9]+)\]")
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")  # a TOML key written without quotes
 _SHOWN_LENGTH = 60
 
 
@@ -83,7 +84,9 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str], source: str)
         key, separator, text = override.partition("=")
         key = key.strip()
         if not separator or not key:
-            raise SceneError(source, key, f"override {override!r} is not of the form table.key=value")
+            raise SceneError(source, key or "--set", f"override {override!r} is not of the form table.key=value")
+        if any("\ud800" <= char <= "\udfff" for char in override):
+            raise SceneError(source, key or "--set", f"override {override!r} holds bytes that are not UTF-8 text")
         _set_override(data, key, _parse_value(text.strip()), source)
     return data
 
@@ -100,7 +103,7 @@ def _split_key(key: str, source: str) -> list[str | int]:
     tokens = _INDEX.sub(r".\1", key).split(".")
     if any(not token for token in tokens):
         raise SceneError(source, key, "malformed override key")
-    return [int(token) if token.isdigit() else token for token in tokens]
+    return [int(token) if token.isascii() and token.isdigit() else token for token in tokens]
 
 
 def _set_override(data: dict[str, Any], key: str, value: Any, source: str) -> None:
@@ -127,13 +130,14 @@ def _set_override(data: dict[str, Any], key: str, value: Any, source: str) -> No
                 return
             node = node[token]
             if variants is not None:
-                model = variants.get(node.get("kind")) if isinstance(node, dict) else None
+                kind = node.get("kind") if isinstance(node, dict) else None
+                model = variants.get(kind) if isinstance(kind, str) else None
                 variants = None
             continue
         if not isinstance(node, dict):
             raise SceneError(source, _format_key(tokens[:depth]), "not a table: cannot set a key inside it")
         if isinstance(token, int) or (model is not None and token not in model.model_fields):
-            raise SceneError(source, shown, "unknown key (from --set)")
+            raise SceneError(source, _format_key([*tokens[:depth], str(token)]), "unknown key (from --set)")
         if last:
             node[token] = value
             return
@@ -149,7 +153,8 @@ def _set_override(data: dict[str, Any], key: str, value: Any, source: str) -> No
 
 
 def _format_key(location: Sequence[str | int]) -> str:
-    """``("probe", 2, "x")`` -> ``"probe[2].x"``, dropping the ``kind`` tags pydantic puts after list indexes."""
+    """``("probe", 2, "x")`` -> ``"probe[2].x"``, dropping the ``kind`` tags pydantic puts after list indexes; a key
+    that is not a bare TOML key (``"a.b"``, ``"["``, ``""``, unicode) is quoted as TOML writes it."""
     text = ""
     for position, item in enumerate(location):
         if isinstance(item, int):
@@ -158,6 +163,7 @@ def _format_key(location: Sequence[str | int]) -> str:
         list_name = location[position - 2] if position >= 2 and isinstance(location[position - 1], int) else None
         if list_name in LIST_VARIANTS and item in LIST_VARIANTS[list_name]:
             continue
+        item = item if _BARE_KEY.fullmatch(item) else inline_toml(item)
         text += f".{item}" if text else item
     return text
 

@@ -7,7 +7,8 @@ Each check raises :class:`~tidemmps.contract.tables.SceneValueError` naming the 
 - a block particle buried in a ``[[mound]]``, more than d0/2 inside its polygon (the DEM does not see the mound's
   stones: the block would sink through them; blocks rest on its surface, on its support discs);
 - a point probe buried in a wall or a solid block;
-- a ``[[fluid]]`` region (or a filled mound) of which every lattice site lies in a wall;
+- a ``[[fluid]]`` region (or a filled mound) that holds no lattice site, or of which every lattice site lies in a
+  wall;
 - a wall polyline drawn the wrong way round: its solid side (right of the direction of travel) covers the water
   and its other side holds little of it.
 
@@ -158,7 +159,11 @@ def _check_water(scene, blocks, walls, thickness: float) -> None:
     water = np.zeros(len(sites), bool)
     for key, shape in regions:
         inside = shape.contains(sites)
-        if inside.any() and (inside & ~solid).sum() == 0:
+        if not inside.any():
+            raise SceneValueError(key, f"the region holds no particle site of the lattice of l0 = {l0:g} m (sites "
+                                  "at the domain's lower-left corner + (i + 1/2) l0): it would start without water; "
+                                  "make it larger or remove it")
+        if (inside & ~solid).sum() == 0:
             raise SceneValueError(key, f"every particle site of the region ({inside.sum()}) lies inside a wall or a "
                                   "solid block: move the region into the water")
         water |= inside

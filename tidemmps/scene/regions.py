@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal, Union
 
 from pydantic import Field, field_validator
@@ -10,11 +11,20 @@ from tidemmps.contract.tables import Point, SceneModel, require_above_min
 
 
 def require_non_zero_area(points: list[list[float]]) -> list[list[float]]:
-    """Field validator for polygon vertices: the closed outline must enclose a non-zero area."""
-    twice_area = sum(x0 * z1 - x1 * z0 for (x0, z0), (x1, z1) in zip(points, points[1:] + points[:1]))
+    """Field validator for polygon vertices: no two consecutive vertices (the last and the first included) coincide,
+    and the closed outline encloses a non-zero area."""
+    for index in range(len(points)):
+        if points[index] == points[index - 1]:
+            closing = " (the outline closes itself: do not repeat the first point at the end)" if index == 0 else ""
+            raise ValueError(f"points [{(index - 1) % len(points)}] and [{index}] coincide{closing}")
     xs, zs = [p[0] for p in points], [p[1] for p in points]
-    extent = max(max(xs) - min(xs), max(zs) - min(zs))
-    if abs(twice_area) <= 1e-12 * extent**2:
+    x0, z0 = min(xs), min(zs)  # about a corner of the bounding box: no cancellation far from the origin
+    twice_area = sum((xa - x0) * (zb - z0) - (xb - x0) * (za - z0)
+                     for (xa, za), (xb, zb) in zip(points, points[1:] + points[:1]))
+    extent = max(max(xs) - x0, max(zs) - z0)
+    if not math.isfinite(twice_area) or not math.isfinite(extent * extent):
+        raise ValueError(f"polygon too large to compute with (extent {extent:.3g} m)")
+    if abs(twice_area) <= 1e-12 * extent * extent:
         raise ValueError("polygon has zero area")
     return points
 

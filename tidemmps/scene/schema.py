@@ -10,6 +10,7 @@ files (see ``loader.py``).
 
 from __future__ import annotations
 
+import math
 from typing import Literal, get_args, get_origin
 
 from pydantic import Field, PrivateAttr, ValidationInfo, field_validator, model_validator
@@ -17,10 +18,19 @@ from pydantic_core import PydanticUndefined
 
 from tidemmps.contract.tables import Point, SceneModel, SceneValueError, require_above_min
 from tidemmps.geometry.blocks import BlockShape
+from tidemmps.scene import limits
 from tidemmps.scene.base import inline_toml, table_model
 from tidemmps.scene.blocks import Block, BlockPolygon, BlockRectangle, BlockRow, DEMConfig, Support
 from tidemmps.scene.coupling import CouplingConfig, Mound
-from tidemmps.scene.geometry import block_spacing, entry_shapes, has_fluid, is_wave_gauge, piston_thickness
+from tidemmps.scene.geometry import (
+    block_spacing,
+    entry_shapes,
+    entry_size,
+    has_fluid,
+    is_wave_gauge,
+    piston_thickness,
+    support_disc_count,
+)
 from tidemmps.scene.overlaps import check_placement
 from tidemmps.scene.probes import ProbeEntry
 from tidemmps.scene.regions import FluidBox, FluidPolygon, FluidRegion, WallBox, WallPolygon, WallPolyline, WallRegion
@@ -97,6 +107,9 @@ class TimeConfig(SceneModel):
         stop = info.data.get("stop")
         if stop is not None and value > stop:
             raise ValueError(f"must be <= time.stop = {stop:g} (got {value:g})")
+        if stop is not None and stop / value > limits.MAX_STEPS:
+            raise ValueError(f"time.stop / time.dt = {stop / value:.3g} steps, more than {limits.MAX_STEPS:.3g} (the "
+                             f"clock cannot advance by so small a step): raise it (got {value:g})")
         return value
 
 
@@ -273,6 +286,7 @@ class Scene(SceneModel):
 
     @model_validator(mode="after")
     def _check_across_tables(self) -> Scene:
+        _check_magnitudes(self, "")
         domain, spacing = self.domain, self.mps.particle_spacing
         width, height = domain.x_max - domain.x_min, domain.z_max - domain.z_min
         if 2 * spacing > min(width, height):
@@ -280,6 +294,7 @@ class Scene(SceneModel):
                 "mps.particle_spacing",
                 f"must allow 2 spacings across the domain {domain.describe()} (got {spacing:g})",
             )
+        self._check_lattice_size()
         for key, regions in (("fluid", self.fluid), ("mound", self.mound)):
             for index, region in enumerate(regions):
                 if not all(domain.contains(x, z) for x, z in region.corners()):
@@ -290,6 +305,8 @@ class Scene(SceneModel):
         self._check_waves(placed)
         if self.coupling.highlight_block and self.coupling.highlight_block not in blocks:
             raise SceneValueError("coupling.highlight_block", f"no block named '{self.coupling.highlight_block}'")
+        if placed:
+            self._check_support_count()
         seen: set[str] = set()
         for index, probe in enumerate(self.probe):
             if probe.name in seen:
@@ -311,6 +328,22 @@ class Scene(SceneModel):
                     raise SceneValueError(f"probe[{index}].{key}", f"no block named '{name}'")
         check_placement(self, placed)
         return self
+
+    def _check_lattice_size(self) -> None:
+        """The lattice the domain box holds at l0 (the MPS particles) and at d0 (the blocks' contact grid) stays
+        within ``limits.MAX_LATTICE_SITES``: refused before anything is allocated."""
+        domain = self.domain
+        width, height = domain.x_max - domain.x_min, domain.z_max - domain.z_min
+        grids = [("mps.particle_spacing", self.mps.particle_spacing, "particle")] if has_fluid(self) else []
+        if self.block or self.block_row:
+            key = "dem.particle_spacing" if self.dem.particle_spacing else "mps.particle_spacing"
+            grids.append((key, block_spacing(self), "block contact"))
+        for key, spacing, what in grids:
+            sites = (width / spacing) * (height / spacing)
+            if not sites <= limits.MAX_LATTICE_SITES:
+                raise SceneValueError(key, f"the domain {domain.describe()} holds {_count(sites)} {what} lattice sites "
+                                      f"at a spacing of {spacing:g} m, more than the {limits.MAX_LATTICE_SITES:.3g} "
+                                      "one run may build: raise the spacing or shrink the domain")
 
     def _check_drains(self) -> None:
         """Each drain touches the domain, needs MPS water, and overlaps no fluid region at the start."""
@@ -335,10 +368,20 @@ class Scene(SceneModel):
         sources += [(f"block_row[{i}]", row) for i, row in enumerate(self.block_row)]
         seen: set[str] = set()
         placed = []
+        blocks = particles = 0.0
         for key, entry in sources:
             if entry.solid and not entry.fixed:
                 raise SceneValueError(f"{key}.solid", "a solid block must be fixed (set fixed = true): the water's "
                                       "walls do not move")
+            count, per_block = entry_size(entry, spacing)
+            blocks, particles = blocks + count, particles + count * per_block
+            if not blocks <= limits.MAX_BLOCKS:
+                raise SceneValueError(key, f"the blocks come to {_count(blocks)}, more than the "
+                                      f"{limits.MAX_BLOCKS:.3g} one run may build")
+            if not particles <= limits.MAX_BLOCK_PARTICLES:
+                raise SceneValueError(key, f"the blocks come to {_count(particles)} particles at d0 = {spacing:g} m, "
+                                      f"more than the {limits.MAX_BLOCK_PARTICLES:.3g} one run may build: raise "
+                                      "dem.particle_spacing or make the blocks fewer or smaller")
             try:
                 shapes = entry_shapes(entry, spacing)
             except ValueError as exc:
@@ -354,6 +397,18 @@ class Scene(SceneModel):
                 placed.append((key, shape))
         return placed
 
+    def _check_support_count(self) -> None:
+        """The support discs stay within ``limits.MAX_SUPPORT_DISCS`` (counted before they are placed)."""
+        spacing, total = block_spacing(self), 0.0
+        sources = [(f"support[{i}].spacing", s.points, s.spacing or spacing) for i, s in enumerate(self.support)]
+        sources += [(f"mound[{i}].supports", m.points + m.points[:1], spacing) for i, m in enumerate(self.mound)
+                    if m.supports]
+        for key, points, pitch in sources:
+            total += support_disc_count(points, pitch)
+            if not total <= limits.MAX_SUPPORT_DISCS:
+                raise SceneValueError(key, f"the support discs come to {_count(total)} at a spacing of {pitch:g} m, "
+                                      f"more than the {limits.MAX_SUPPORT_DISCS:.3g} one run may build")
+
     def _check_waves(self, blocks: list[tuple[str, BlockShape]]) -> None:
         """Wave makers need the wave model and lie on its grid, outside the sponges; the wave model runs alone
         (``blocks``: every block with the key of its table)."""
@@ -364,6 +419,9 @@ class Scene(SceneModel):
             if self.interface is not None:
                 raise SceneValueError("interface", "an interface needs a [boussinesq] wave model")
             return
+        if self.physics.gravity <= 0.0:
+            raise SceneValueError("physics.gravity", f"must be > 0 with a [boussinesq] wave model (got "
+                                  f"{self.physics.gravity:g}): the waves' speed is sqrt(g h)")
         if (has_fluid(self) or blocks) and self.interface is None:
             raise SceneValueError("boussinesq", "a wave model with MPS water or blocks needs an [interface] joining "
                                   "them (or remove [boussinesq])")
@@ -420,6 +478,34 @@ class Scene(SceneModel):
             value = getattr(probe, key, None)
             if value is not None and not domain.within(value, low, high):
                 raise SceneValueError(f"probe[{index}].{key}", f"{value:g} lies outside the domain {domain.describe()}")
+
+
+# Tables whose numbers _check_magnitudes leaves alone: [output] holds drawing scales and intervals, not the model.
+_UNBOUNDED_TABLES = ("output",)
+
+
+def _check_magnitudes(node: object, key: str) -> None:
+    """Every real number of the scene (not the integers: counts, seeds) is 0 or of a magnitude between
+    ``limits.MIN_MAGNITUDE`` and ``limits.MAX_MAGNITUDE``; a SceneValueError on the first that is not."""
+    if isinstance(node, float):
+        if abs(node) > limits.MAX_MAGNITUDE:
+            raise SceneValueError(key, f"{node:g} is beyond +-{limits.MAX_MAGNITUDE:g}: no SI value of a scene "
+                                  "is that large (coordinates, sizes, times, densities)")
+        if 0.0 < abs(node) < limits.MIN_MAGNITUDE:
+            raise SceneValueError(key, f"{node:g} is closer to 0 than {limits.MIN_MAGNITUDE:g} (and not 0): no SI "
+                                  "value of a scene is that small")
+    elif isinstance(node, list):
+        for index, item in enumerate(node):
+            _check_magnitudes(item, f"{key}[{index}]")
+    elif isinstance(node, SceneModel):
+        for name in type(node).model_fields:
+            if not (key == "" and name in _UNBOUNDED_TABLES):
+                _check_magnitudes(getattr(node, name), f"{key}.{name}" if key else name)
+
+
+def _count(amount: float) -> str:
+    """A large count for a message: ``4.26e+09``, or ``more than 1e308`` where it overflowed."""
+    return f"{amount:.3g}" if math.isfinite(amount) else "more than 1e308"
 
 
 def _type_name(annotation: object) -> str:

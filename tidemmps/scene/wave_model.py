@@ -93,6 +93,7 @@ def describe_wave_model(scene) -> dict:
     widths in wavelengths."""
     b, g = scene.boussinesq, scene.physics.gravity
     grid = wave_grid(scene)
+    wave_sources(scene, grid)  # as the build does: a source the grid cannot carry is refused by check too
     h_max = float(grid.depth.max())
     dt = stable_time_step(grid, b.courant, wave_settings(scene, None).dt_max, g)
     makers = []

@@ -14,6 +14,7 @@ from typing import Annotated, Literal, Union
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from tidemmps.contract.tables import Point, SceneModel, SceneValueError, require_above_min
+from tidemmps.scene import limits
 
 MIN_CELLS = 8
 
@@ -67,6 +68,11 @@ class BoussinesqConfig(SceneModel):
         if (self.x_max - self.x_min) / self.cell_size < MIN_CELLS:
             raise SceneValueError("boussinesq.cell_size", f"must give at least {MIN_CELLS} cells between x_min "
                                   f"and x_max (got {self.cell_size:g} for {self.x_max - self.x_min:g} m)")
+        cells = (self.x_max - self.x_min) / self.cell_size
+        if not cells <= limits.MAX_WAVE_CELLS:
+            raise SceneValueError("boussinesq.cell_size", f"gives {cells:.3g} cells between x_min and x_max, more "
+                                  f"than the {limits.MAX_WAVE_CELLS:.3g} one run may build (got {self.cell_size:g} "
+                                  f"for {self.x_max - self.x_min:g} m)")
         if self.sponge_left + self.sponge_right >= self.x_max - self.x_min:
             raise SceneValueError("boussinesq.sponge_right", "the sponges fill the whole wave grid")
         if self.breaking_final >= self.breaking_onset:
