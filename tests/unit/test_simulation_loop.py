@@ -179,3 +179,26 @@ def test_max_steps_and_a_later_stop():
     assert sim.iteration == 3
     sim.run(stop=0.02)
     assert sim.time == pytest.approx(0.02)
+
+
+def test_time_reached_fires_once_per_step_past_its_times_and_never_loops_on_a_tiny_interval():
+    from tidemmps.simulation.schedules import TimeReached
+
+    class Clock:
+        time, time_tolerance = 0.0, 1e-12
+
+    sim = Clock()
+    schedule = TimeReached(0.1)
+    assert schedule.start(sim) is False
+    fired = []
+    for k in range(1, 36):
+        sim.time = 0.01 * k
+        if schedule.due(sim):
+            fired.append(k)
+    assert fired == [10, 20, 30]
+    tiny = TimeReached(1e-300)  # a step passes ~1e298 of its times: the next one is computed, not counted to
+    sim.time = 0.0
+    tiny.start(sim)
+    for k in (1, 2):
+        sim.time = 0.01 * k
+        assert tiny.due(sim)  # at once, every step

@@ -51,7 +51,7 @@ def step_limit() -> int | None:
     value = os.environ.get(MAX_STEPS_ENV, "").strip()
     if not value:
         return None
-    if not value.isdigit() or int(value) < 1:
+    if not (value.isascii() and value.isdigit()) or int(value) < 1:
         raise SceneError("environment", MAX_STEPS_ENV, f"must be a whole number of steps >= 1, got {value!r}")
     return int(value)
 

@@ -69,7 +69,7 @@ def critical_step(stiffness: float, damping: float, reduced_mass: float) -> floa
         return 2.0 * reduced_mass / damping if damping > 0.0 else math.inf
     omega = math.sqrt(stiffness / reduced_mass)
     zeta = damping / (2.0 * math.sqrt(stiffness * reduced_mass))
-    return (2.0 / omega) * (math.sqrt(1.0 + zeta * zeta) - zeta)
+    return (2.0 / omega) / (math.sqrt(1.0 + zeta * zeta) + zeta)  # = (2/ω)(√(1+ζ²) − ζ), without its cancellation
 
 
 def block_law(design_speed: float, design_overlap: float, damping_ratio: float, shear_ratio: float,

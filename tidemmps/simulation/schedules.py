@@ -7,6 +7,7 @@ land on it.
 
 from __future__ import annotations
 
+import math
 import time as wallclock
 
 
@@ -76,8 +77,9 @@ class TimeReached(Schedule):
 
     def due(self, sim) -> bool:
         if sim.time >= self._next - sim.time_tolerance:
-            while self._next <= sim.time + sim.time_tolerance:
-                self._next += self.interval
+            passed = math.floor((sim.time + sim.time_tolerance - self._next) / self.interval) + 1
+            self._next += max(passed, 1) * self.interval  # the next one ahead, however many a long step passed
+            self._next = max(self._next, math.nextafter(sim.time + sim.time_tolerance, math.inf))
             return True
         return False
 
