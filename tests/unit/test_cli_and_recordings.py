@@ -22,10 +22,15 @@ def verify_rrd(path) -> None:
     assert verify.returncode == 0, verify.stderr
 
 
-def tidemmps(*args, cwd=None):
-    env = {**os.environ, "CI": "1", "TI_SKIP_VERSION_CHECK": "ON"}
+def cli_env(**extra) -> dict[str, str]:
+    """The environment of a tidemmps subprocess in the tests, with ``extra`` variables (e.g. DISPLAY="")."""
+    return {**os.environ, "CI": "1", "TI_SKIP_VERSION_CHECK": "ON", **extra}
+
+
+def tidemmps(*args, cwd=None, env=None):
+    """``python -m tidemmps ARGS`` in a subprocess; ``env``: extra environment variables."""
     return subprocess.run([sys.executable, "-m", "tidemmps", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd or REPO, env=env, timeout=600)
+                          cwd=cwd or REPO, env=cli_env(**(env or {})), timeout=600)
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,6 @@ without ``--verbose``, ``run`` saying what it built before it steps, the archite
 ``run.json``, ``view`` without a display, and the step limit the docs test uses."""
 
 import json
-import os
 
 from tests.unit.test_cli_and_recordings import tidemmps
 from tidemmps.scene.builtin import builtin_scene_names
@@ -33,9 +32,8 @@ def test_check_prints_no_taichi_banner_unless_verbose():
 
 def test_run_introduces_itself_and_records_the_architecture_that_ran(tmp_path):
     # There is no CUDA here: Taichi falls back to the CPU, and the run says so instead of recording "cuda".
-    env_steps = {"TIDEMMPS_MAX_STEPS": "2"}
-    result = run_with_env(env_steps, "run", "dam_break_block", "--arch", "cuda", "--out", tmp_path / "r",
-                          "--set", "output.rerun=false")
+    result = tidemmps("run", "dam_break_block", "--arch", "cuda", "--out", tmp_path / "r", "--set",
+                      "output.rerun=false", env={"TIDEMMPS_MAX_STEPS": "2"})
     assert result.returncode == 0, result.stderr
     out = result.stdout
     assert "[Taichi]" not in out + result.stderr
@@ -49,14 +47,14 @@ def test_run_introduces_itself_and_records_the_architecture_that_ran(tmp_path):
 
 
 def test_verbose_shows_the_banner(tmp_path):
-    result = run_with_env({"TIDEMMPS_MAX_STEPS": "1"}, "run", "hydrostatic_tank", "--verbose", "--quiet",
-                          "--out", tmp_path, "--set", "output.rerun=false")
+    result = tidemmps("run", "hydrostatic_tank", "--verbose", "--quiet", "--out", tmp_path, "--set",
+                      "output.rerun=false", env={"TIDEMMPS_MAX_STEPS": "1"})
     assert result.returncode == 0, result.stderr
     assert "[Taichi] version" in result.stdout and "Starting on arch=x64" in result.stdout
 
 
 def test_a_bad_step_limit_is_one_line_and_exit_2(tmp_path):
-    result = run_with_env({"TIDEMMPS_MAX_STEPS": "ten"}, "run", "hydrostatic_tank", "--out", tmp_path)
+    result = tidemmps("run", "hydrostatic_tank", "--out", tmp_path, env={"TIDEMMPS_MAX_STEPS": "ten"})
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
         "tidemmps: environment: TIDEMMPS_MAX_STEPS: must be a whole number of steps >= 1, got 'ten'"]
@@ -65,20 +63,7 @@ def test_a_bad_step_limit_is_one_line_and_exit_2(tmp_path):
 
 def test_view_without_a_display_says_so_in_one_line(tmp_path):
     (tmp_path / "run.rrd").write_bytes(b"")
-    result = run_with_env({"DISPLAY": "", "WAYLAND_DISPLAY": ""}, "view", tmp_path)
+    result = tidemmps("view", tmp_path, env={"DISPLAY": "", "WAYLAND_DISPLAY": ""})
     assert result.returncode == 2
     (line,) = result.stderr.strip().splitlines()
     assert "no display" in line and "--screenshot-to" in line and "--live" in line
-
-
-def run_with_env(extra: dict, *args):
-    saved = {key: os.environ.get(key) for key in extra}
-    os.environ.update(extra)
-    try:
-        return tidemmps(*args)
-    finally:
-        for key, value in saved.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value

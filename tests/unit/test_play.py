@@ -9,7 +9,6 @@ import pytest
 from tests.conftest import TEST_THREADS, load_named_scene
 from tests.tools.compare_runs import datasets
 from tests.unit.test_cli_and_recordings import tidemmps
-from tests.unit.test_cli_introduction import run_with_env
 from tidemmps.commands.run import RecordedRun
 from tidemmps.window.canvas import GuiCanvas
 from tidemmps.window.picture import BLOCK_COLOR, SELECTED_COLOR, block_outline
@@ -24,8 +23,8 @@ def test_play_offscreen_draws_changing_frames_and_records_what_run_records(tmp_p
                       "--out", tmp_path / "play", "--threads", 1, "--size", "640x400")
     assert played.returncode == 0, played.stderr
     assert "stopped: 3 frames drawn (--frames)" in played.stdout
-    ran = run_with_env({"TIDEMMPS_MAX_STEPS": "30"}, "run", "dam_break", "--out", tmp_path / "run", "--threads", 1,
-                       "--quiet")
+    ran = tidemmps("run", "dam_break", "--out", tmp_path / "run", "--threads", 1, "--quiet",
+                   env={"TIDEMMPS_MAX_STEPS": "30"})
     assert ran.returncode == 0, ran.stderr
     pngs = sorted(frames.glob("frame_*.png"))
     assert [p.name for p in pngs] == ["frame_0001.png", "frame_0002.png", "frame_0003.png"]
@@ -141,7 +140,7 @@ def test_keys_and_clicks_pause_step_and_select():
 
 
 def test_play_without_a_display_or_with_a_bad_size_is_one_line_and_exit_2(tmp_path):
-    result = run_with_env({"DISPLAY": "", "WAYLAND_DISPLAY": ""}, "play", "dam_break", "--out", tmp_path / "x")
+    result = tidemmps("play", "dam_break", "--out", tmp_path / "x", env={"DISPLAY": "", "WAYLAND_DISPLAY": ""})
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
     assert "--offscreen" in result.stderr and not (tmp_path / "x").exists()
     result = tidemmps("play", "dam_break", "--offscreen", tmp_path, "--size", "big")

@@ -4,7 +4,6 @@ mid-run writes a checkpoint, closes the files and says how to resume; SIGKILL le
 unwritable output folder or a full disk ends with one line."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -16,7 +15,7 @@ import pytest
 
 from tests.conftest import REPO
 from tests.tools.compare_runs import datasets
-from tests.unit.test_cli_and_recordings import tidemmps, verify_rrd
+from tests.unit.test_cli_and_recordings import cli_env, tidemmps, verify_rrd
 
 CASES = {  # scene -> (overrides, steps before the stop); the block scene also writes and resumes its rerun file
     "dam_break": (["time.stop=0.016", "output.interval=0.004", "output.rerun=false"], 40),
@@ -27,15 +26,6 @@ CASES = {  # scene -> (overrides, steps before the stop); the block scene also w
 
 def sets(overrides):
     return [arg for o in overrides for arg in ("--set", o)]
-
-
-def env_with(**extra):
-    return {**os.environ, "CI": "1", "TI_SKIP_VERSION_CHECK": "ON", **extra}
-
-
-def run_cli(*args, env=None):
-    return subprocess.run([sys.executable, "-m", "tidemmps", *map(str, args)], capture_output=True, text=True,
-                          cwd=REPO, env=env or env_with(), timeout=600)
 
 
 def assert_identical(a_path, b_path):
@@ -49,12 +39,12 @@ def assert_identical(a_path, b_path):
 def test_a_resumed_run_is_bit_identical_to_an_uninterrupted_one(scene, tmp_path):
     overrides, steps = CASES[scene]
     common = ["--threads", 1, "--quiet", *sets([*overrides, "output.checkpoint_interval=1"])]
-    whole = run_cli("run", scene, "--out", tmp_path / "whole", *common)
+    whole = tidemmps("run", scene, "--out", tmp_path / "whole", *common)
     assert whole.returncode == 0, whole.stderr
-    part = run_cli("run", scene, "--out", tmp_path / "part", *common, env=env_with(TIDEMMPS_MAX_STEPS=str(steps)))
+    part = tidemmps("run", scene, "--out", tmp_path / "part", *common, env={"TIDEMMPS_MAX_STEPS": str(steps)})
     assert part.returncode == 0, part.stderr
     assert json.loads((tmp_path / "part" / "run.json").read_text())["steps"] == steps
-    resumed = run_cli("run", "--resume", tmp_path / "part", "--threads", 1, "--quiet")
+    resumed = tidemmps("run", "--resume", tmp_path / "part", "--threads", 1, "--quiet")
     assert resumed.returncode == 0, resumed.stderr
     summary = json.loads((tmp_path / "part" / "run.json").read_text())
     assert summary["status"] == "completed" and summary["resumed_from_s"] > 0
@@ -87,7 +77,7 @@ def wait_for_frames(path, frames, process, timeout=120):
 
 def start(scene, out, overrides):
     return subprocess.Popen([sys.executable, "-m", "tidemmps", "run", scene, "--out", str(out), "--threads", "1",
-                             "--quiet", *sets(overrides)], cwd=REPO, env=env_with(), stdout=subprocess.PIPE,
+                             "--quiet", *sets(overrides)], cwd=REPO, env=cli_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
 
@@ -104,9 +94,9 @@ def test_sigint_checkpoints_closes_and_resumes_to_the_same_run(tmp_path):
     assert summary["status"].startswith("interrupted") and summary["checkpoint"]["time_s"] == summary["sim_time_s"]
     with h5py.File(tmp_path / "run" / "run.h5") as f:  # closed cleanly: readable, with its status
         assert f.attrs["status"].startswith("interrupted") and f["time"].shape[0] >= 4
-    resumed = run_cli("run", "--resume", tmp_path / "run", "--threads", 1, "--quiet")
+    resumed = tidemmps("run", "--resume", tmp_path / "run", "--threads", 1, "--quiet")
     assert resumed.returncode == 0, resumed.stderr
-    whole = run_cli("run", "dam_break", "--out", tmp_path / "whole", "--threads", 1, "--quiet", *sets(overrides))
+    whole = tidemmps("run", "dam_break", "--out", tmp_path / "whole", "--threads", 1, "--quiet", *sets(overrides))
     assert whole.returncode == 0, whole.stderr
     assert_identical(tmp_path / "whole" / "run.h5", tmp_path / "run" / "run.h5")
 
@@ -165,7 +155,7 @@ def test_a_full_disk_during_the_run_stops_with_one_line_and_keeps_the_frames(tmp
 def test_a_run_gone_bad_stops_at_once_keeping_its_last_frame_and_checkpoint_and_resumes_with_a_smaller_step(tmp_path):
     # The still tank at 3 ms (gravity-wave number 0.84): stable for ~0.9 s, then its water speeds up.
     out = tmp_path / "run"
-    bad = run_cli("run", "hydrostatic_tank", "--out", out, "--threads", 1, "--quiet", *sets([
+    bad = tidemmps("run", "hydrostatic_tank", "--out", out, "--threads", 1, "--quiet", *sets([
         "time.dt=0.003", "output.interval=0.05", "output.rerun=false", "output.checkpoint_interval=0.15"]))
     assert bad.returncode == 3
     (line,) = bad.stderr.strip().splitlines()
@@ -178,29 +168,29 @@ def test_a_run_gone_bad_stops_at_once_keeping_its_last_frame_and_checkpoint_and_
         assert summary["sim_time_s"] - 0.05 < f["time"][-1] <= summary["sim_time_s"]
         assert np.all(np.isfinite(f["particles/position"][-1]))
     # From the kept checkpoint with a third of the step, the tank calms down and the run completes.
-    again = run_cli("run", "--resume", out, "--threads", 1, "--quiet", "--set", "time.dt=0.001",
+    again = tidemmps("run", "--resume", out, "--threads", 1, "--quiet", "--set", "time.dt=0.001",
                     "--set", f"time.stop={kept + 0.2}")
     assert again.returncode == 0, again.stderr
     summary = json.loads((out / "run.json").read_text())
     assert summary["status"] == "completed" and summary["resumed_from_s"] == kept
     assert "\ndt = 0.001\n" in (out / "scene.resolved.toml").read_text()  # the change is the run's scene now
-    result = run_cli("run", "--resume", out, "--set", "mps.particle_spacing=0.01")
+    result = tidemmps("run", "--resume", out, "--set", "mps.particle_spacing=0.01")
     assert result.returncode == 2 and "cannot change when resuming" in result.stderr
 
 
 def test_a_resume_that_cannot_fit_its_files_is_one_line_exit_2_and_touches_nothing(tmp_path):
     out = tmp_path / "run"
-    first = run_cli("run", "dam_break", "--out", out, "--threads", 1, "--quiet", *sets([
+    first = tidemmps("run", "dam_break", "--out", out, "--threads", 1, "--quiet", *sets([
         "time.stop=0.004", "output.interval=0.002", "output.checkpoint_interval=1"]))
     assert first.returncode == 0, first.stderr
     rows = h5py.File(out / "run.h5")["time"].shape[0]
     (out / "run.h5").rename(tmp_path / "moved.h5")  # the run's file is gone: nothing is created in its place
-    result = run_cli("run", "--resume", out, "--set", "time.stop=0.008")
+    result = tidemmps("run", "--resume", out, "--set", "time.stop=0.008")
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
     assert "--resume" in result.stderr and not (out / "run.h5").exists()
     (tmp_path / "moved.h5").rename(out / "run.h5")
     (out / "checkpoint.pkl").write_bytes(b"not a pickle")
-    result = run_cli("run", "--resume", out)
+    result = tidemmps("run", "--resume", out)
     assert result.returncode == 2 and "unreadable checkpoint" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
     assert h5py.File(out / "run.h5")["time"].shape[0] == rows

@@ -27,7 +27,7 @@ from tidemmps.recorders.hdf5 import write_table
 from tidemmps.recorders.live_viewer import start_viewer
 from tidemmps.scene import load_scene, scene_path, write_resolved
 from tidemmps.scene.build import build_simulation
-from tidemmps.scene.describe import describe
+from tidemmps.scene.describe import describe, water_warnings
 from tidemmps.scene.geometry import particle_set
 from tidemmps.scene.loader import resolved_toml
 from tidemmps.scene.run_info import run_info
@@ -144,8 +144,9 @@ class RecordedRun:
         self.threads = threads
         self.config = runtime.init(arch, precision, threads)
         self.particles = particle_set(scene)
-        facts = describe(scene, self.particles)
-        self.warnings = list(facts["warnings"])
+        # The facts of check only when they are printed: describing repeats the build's own checks.
+        facts = describe(scene, self.particles) if announce else None
+        self.warnings = list(facts["warnings"]) if facts else water_warnings(scene, self.particles)
         if self.config.fell_back:
             self.warnings.insert(0, f"--arch {arch} is not available here: running on {self.config.arch}")
         if announce:

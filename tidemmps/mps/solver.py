@@ -60,6 +60,7 @@ class MPSSolver(Stage):
                  max_lost_volume: float = 0.0):
         s = settings
         self.settings = s
+        self.speed_limit = speed_limit(s.gravity, s.bounds)  # energy growth beyond it stops the run
         self.body_forces = list(body_forces)
         self.moving_walls = list(moving_walls)
         self.mound = next((force for force in self.body_forces if isinstance(force, MoundDrag)), None)
@@ -170,7 +171,7 @@ class MPSSolver(Stage):
         if bad > 0 or not np.isfinite(vmax):
             return Health(math.inf, f"non-finite velocity or position in {int(bad)} fluid particles at step "
                           f"{self.steps}; " + TIME_STEP_ADVICE)
-        limit = speed_limit(self.settings.gravity, self.settings.bounds)
+        limit = self.speed_limit
         if vmax > limit:
             return Health(float(vmax), f"energy growth: a water particle moves at {vmax:.3g} m/s at step "
                           f"{self.steps}, more than {SPEED_LIMIT_FACTOR:g} times the free fall from the domain's top "

@@ -21,6 +21,7 @@ load only files your own runs wrote.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import pickle
@@ -114,13 +115,20 @@ def _keyed_callbacks(sim) -> dict[str, tuple]:
     return keyed
 
 
-def capture_simulation(sim, fields: bool = True) -> dict[tuple, object]:
-    """``capture`` of a ``Simulation``, its callbacks keyed as in ``_keyed_callbacks``."""
+@contextlib.contextmanager
+def _callbacks_keyed(sim):
+    """``sim.callbacks`` as ``_keyed_callbacks`` while the block walks it, then the list again."""
     callbacks, sim.callbacks = sim.callbacks, _keyed_callbacks(sim)
     try:
-        return capture(sim, fields)
+        yield callbacks
     finally:
         sim.callbacks = callbacks
+
+
+def capture_simulation(sim, fields: bool = True) -> dict[tuple, object]:
+    """``capture`` of a ``Simulation``, its callbacks keyed as in ``_keyed_callbacks``."""
+    with _callbacks_keyed(sim):
+        return capture(sim, fields)
 
 
 def settings_changed(built: dict[tuple, object], original: dict[tuple, object]) -> set[tuple]:
@@ -136,11 +144,8 @@ def restore_simulation(sim, state: dict[tuple, object], keep: set[tuple] = froze
     """``restore`` into a ``Simulation`` built from the same scene (callbacks keyed as in ``capture_simulation``);
     the callbacks that are not checkpointed start afresh (``start(sim)``, without running), and no stop request
     carries over. ``keep``: plain values left as built (``settings_changed``)."""
-    callbacks, sim.callbacks = sim.callbacks, _keyed_callbacks(sim)
-    try:
+    with _callbacks_keyed(sim) as callbacks:
         restore(sim, {path: value for path, value in state.items() if path not in keep})
-    finally:
-        sim.callbacks = callbacks
     sim.stop_reason = None  # what stopped the earlier run (an interrupt, a wall-time limit) does not carry over
     for schedule, callback in callbacks:
         if getattr(type(callback), "checkpoint_skip", False):
@@ -166,9 +171,7 @@ def restore(root, state: dict[tuple, object]) -> None:
             except (ValueError, AssertionError, TypeError, RuntimeError) as exc:
                 raise CheckpointError(f"{_name(path)}: {exc or type(exc).__name__} (another scene or version?)") \
                     from None
-        elif isinstance(parent, dict):
-            parent[key] = value
-        elif isinstance(parent, list):
+        elif isinstance(parent, (dict, list)):
             parent[key] = value
         else:
             setattr(parent, key, value)
