@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 from conftest import load_named_scene
+from scipy import sparse
 from tolerances import (
     CG_TOLERANCE,
     CG_VS_DIRECT_REL,
@@ -86,9 +87,10 @@ SSOR_RELAXATION = 1.6  # the scene default
 @pytest.mark.parametrize("make", [
     lambda: ConjugateGradient(CG_TOLERANCE, 10_000, "jacobi", SSOR_RELAXATION),
     lambda: ConjugateGradient(CG_TOLERANCE, 10_000, "ssor", SSOR_RELAXATION),
+    lambda: ConjugateGradient(CG_TOLERANCE, 10_000, "dilu", SSOR_RELAXATION),
     # the GPU path (one launch of parallel loops per iteration), run on the CPU so that it stays tested
     lambda: ConjugateGradient(CG_TOLERANCE, 10_000, "jacobi", SSOR_RELAXATION, parallel=True),
-], ids=["jacobi-serial", "ssor-serial", "jacobi-parallel"])
+], ids=["jacobi-serial", "ssor-serial", "dilu-serial", "jacobi-parallel"])
 def test_conjugate_gradient_equals_a_direct_solve(system, make):
     result, x = system.solve_in_kernel(make())
     assert result.residual <= CG_TOLERANCE
@@ -115,8 +117,9 @@ def test_jacobi_reaches_its_tolerance_within_the_error_it_allows(system):
 @pytest.mark.parametrize("make", [
     lambda: ConjugateGradient(CG_TOLERANCE, 3, "jacobi", SSOR_RELAXATION),
     lambda: ConjugateGradient(CG_TOLERANCE, 3, "ssor", SSOR_RELAXATION),
+    lambda: ConjugateGradient(CG_TOLERANCE, 3, "dilu", SSOR_RELAXATION),
     lambda: Jacobi(JACOBI_TOLERANCE, 3, relaxation=1.0),
-], ids=["cg", "cg-ssor", "jacobi"])
+], ids=["cg", "cg-ssor", "cg-dilu", "jacobi"])
 def test_running_out_of_iterations_raises(system, make):
     solver = make()
     with pytest.raises(PressureSolverError, match=rf"pressure solver \({solver.name}\) did not converge: "
@@ -133,3 +136,30 @@ def test_the_scene_selects_the_solver_and_its_limits(system):
     assert chosen.max_iterations == scene.mps.solver_max_iterations
     assert scene.mps.preconditioner == "auto" and chosen.preconditioner == "ssor"  # SSOR on the CPU backend
     assert chosen.relaxation == scene.mps.ssor_relaxation
+
+
+def test_modified_factorisation_keeps_the_row_sums(system):
+    """The diagonal D̃ that the "dilu" CG forms in its kernel is the modified diagonal incomplete factorisation of
+    the exported matrix, computed here on the host row by row: M = (D̃ + L) D̃⁻¹ (D̃ + U) has A's row sums
+    (M e = A e, Gustafsson's modification) and every D̃ is positive. (Its iterations against SSOR's are printed: on
+    this small system about the same, 37 against 35 to 1e-12; at L/80 1.6 times fewer, which `tidemmps bench`
+    measures.)"""
+    dilu = ConjugateGradient(CG_TOLERANCE, 10_000, "dilu", SSOR_RELAXATION)
+    result, _ = system.solve_in_kernel(dilu)
+    n = system.solver.fields.system.rows[None]
+    kernel = dilu.prepare(system.solver.fields.system).dtilde.to_numpy()[:n].astype(np.float64)
+    A = system.A.tocsr()[:n, :n]
+    lower, upper = sparse.tril(A, -1).tocsr(), sparse.triu(A, 1).tocsr()
+    upper_sums = np.asarray(upper.sum(axis=1)).ravel()
+    host = A.diagonal().copy()
+    for i in range(n):
+        cols = lower.indices[lower.indptr[i]:lower.indptr[i + 1]]
+        vals = lower.data[lower.indptr[i]:lower.indptr[i + 1]]
+        host[i] -= np.sum(vals * upper_sums[cols] / host[cols])
+    np.testing.assert_allclose(kernel, host, rtol=1e-10)
+    assert kernel.min() > 0.0
+    ones = np.ones(n)
+    M = (sparse.diags(host) + lower) @ sparse.diags(1.0 / host) @ (sparse.diags(host) + upper)
+    np.testing.assert_allclose(M @ ones, A @ ones, rtol=1e-9, atol=1e-9 * np.abs(A).max())
+    ssor, _ = system.solve_in_kernel(ConjugateGradient(CG_TOLERANCE, 10_000, "ssor", SSOR_RELAXATION))
+    print(f"iterations to {CG_TOLERANCE:g}: ssor {ssor.iterations}, dilu {result.iterations}")

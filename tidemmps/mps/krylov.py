@@ -6,8 +6,9 @@ workspace of named vectors, allocated once for the system's size:
 
 - :func:`cg_pipelined` — Jacobi-preconditioned CG in the recurrences of Chronopoulos & Gear (1989), the whole solve
   in one serial launch, one fused pass over the matrix per iteration (the CPU path);
-- :func:`cg_ssor` — CG preconditioned by symmetric successive over-relaxation in Eisenstat's form (one
-  read of the matrix per iteration), one serial launch;
+- :func:`cg_split` — CG preconditioned by (D̃ + L) D̃⁻¹ (D̃ + U), symmetric successive over-relaxation or the
+  modified diagonal incomplete factorisation, in Eisenstat's form (one read of the matrix per iteration), one
+  serial launch;
 - :func:`cg_start` / :func:`cg_iterate` — Jacobi-preconditioned CG as one launch of parallel loops per iteration
   (the GPU path);
 - :func:`jacobi_sweep` — one damped Jacobi sweep; :func:`residual_norms`, the true residual in f64 whatever the
@@ -20,6 +21,8 @@ with; the host side (``pressure_solvers.py``) turns a miss into an error.
 import taichi as ti
 
 from tidemmps import runtime
+
+DILU_FLOOR = 0.05  # D̃ ≥ this × a_ii in the modified diagonal factorisation (a guard; the PPE's is ≥ 0.24 a_ii)
 
 
 @ti.data_oriented
@@ -72,11 +75,12 @@ class PipelinedWork:
 
 
 @ti.data_oriented
-class SSORWork:
-    """rhat = W⁻¹ r, phat = Wᵀ p, t = W⁻ᵀ phat (= p), s the forward solve, qhat = W⁻¹ A p (W = D/ω + L)."""
+class SplitWork:
+    """rhat = W⁻¹ r, phat = Wᵀ p, t = W⁻ᵀ phat (= p), s the forward solve, qhat = W⁻¹ A p (W = D̃ + L), dtilde the
+    preconditioner's diagonal D̃."""
 
     def __init__(self, count: int):
-        _vectors(self, count, "rhat phat t s qhat")
+        _vectors(self, count, "rhat phat t s qhat dtilde")
 
 
 @ti.data_oriented
@@ -289,12 +293,12 @@ def cg_pipelined(A: ti.template(), w: ti.template(), x: ti.template(), tolerance
 
 
 @ti.func
-def _eisenstat_backward(A: ti.template(), w: ti.template(), beta, omega):
-    """phat = (D/ω) rhat + β phat and the backward solve (D/ω + U) t = phat, rows in descending order."""
+def _split_backward(A: ti.template(), w: ti.template(), beta):
+    """phat = D̃ rhat + β phat and the backward solve (D̃ + U) t = phat, rows in descending order."""
     ti.loop_config(serialize=True)
     for k in range(A.rows[None]):
         i = A.rows[None] - 1 - k
-        d = A.diag[i] / omega
+        d = w.dtilde[i]
         phat = d * w.rhat[i] + beta * w.phat[i]
         w.phat[i] = phat
         t = phat
@@ -304,17 +308,17 @@ def _eisenstat_backward(A: ti.template(), w: ti.template(), beta, omega):
 
 
 @ti.func
-def _eisenstat_forward(A: ti.template(), w: ti.template(), omega) -> ti.types.vector(2, ti.f64):
-    """The forward solve (D/ω + L) s = phat − (2/ω − 1) D t, qhat = t + s (= W⁻¹ A W⁻ᵀ phat, Eisenstat's trick),
-    and from the same lower entries the residual in the original variables, r = (D/ω + L) rhat; returns
+def _split_forward(A: ti.template(), w: ti.template()) -> ti.types.vector(2, ti.f64):
+    """The forward solve (D̃ + L) s = phat − (2 D̃ − D) t, qhat = t + s (= W⁻¹ A W⁻ᵀ phat, Eisenstat's trick),
+    and from the same lower entries the residual in the original variables, r = (D̃ + L) rhat; returns
     (phat·qhat, r·r)."""
     pq = 0.0
     rr = 0.0
     ti.loop_config(serialize=True)
     for i in range(A.rows[None]):
-        d = A.diag[i] / omega
+        d = w.dtilde[i]
         t = w.t[i]
-        s = w.phat[i] - (2.0 / omega - 1.0) * A.diag[i] * t
+        s = w.phat[i] - (2.0 * d - A.diag[i]) * t
         r = d * w.rhat[i]
         for e in range(A.upper_end[i], A.row_start[i + 1]):
             j = A.col[e]
@@ -330,22 +334,56 @@ def _eisenstat_forward(A: ti.template(), w: ti.template(), omega) -> ti.types.ve
     return ti.Vector([pq, rr])
 
 
-@ti.kernel
-def cg_ssor(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: float,
-                      max_iterations: ti.i32, omega: float) -> ti.types.vector(3, ti.f64):
-    """CG preconditioned by symmetric successive over-relaxation (SSOR, relaxation ω), M = W (D/ω)⁻¹ Wᵀ with
-    W = D/ω + L (L, U = Lᵀ the strict lower and upper parts of A; the usual factor ω/(2 − ω) scales M and changes no
-    iterate), in Eisenstat's (1981) form and one serial launch: one read of the matrix per iteration, where the
-    plain form reads it one and a half times (a product and two triangular sweeps); at L/80 SSOR needs ~3.4 times
-    fewer iterations than Jacobi (ω = 1.6).
+@ti.func
+def _ssor_diagonal(A: ti.template(), w: ti.template(), omega):
+    """D̃ = D/ω: M = (D/ω + L) (D/ω)⁻¹ (D/ω + U), SSOR up to the factor ω/(2 − ω), which changes no iterate."""
+    ti.loop_config(serialize=True)
+    for i in range(A.rows[None]):
+        w.dtilde[i] = A.diag[i] / omega
 
-    CG runs on W⁻¹ A W⁻ᵀ in the variables rhat = W⁻¹ r and phat = Wᵀ p. Since A = W + Wᵀ − (2/ω − 1) D, its
-    product is t + W⁻¹ (phat − (2/ω − 1) D t) with t = W⁻ᵀ phat: one backward solve over the upper entries and one
+
+@ti.func
+def _modified_dilu_diagonal(A: ti.template(), w: ti.template()):
+    """D̃ of the modified diagonal incomplete factorisation: M = (D̃ + L) D̃⁻¹ (D̃ + U) keeps A's row sums,
+    M e = A e, which gives D̃_i = a_ii − Σ_{j<i} a_ij (Σ_{k>j} a_jk) / D̃_j (Gustafsson's 1978 modification, here
+    on the diagonal only, so that the factors are A's own triangles and Eisenstat's trick applies). One ascending
+    pass: row i's upper sum (kept in ``w.s``, free until the solve) and its D̃ from the rows before it. For a
+    diagonally dominant M-matrix, which the PPE is, D̃ > 0; ``DILU_FLOOR`` a_ii bounds it below all the same, so
+    that M stays positive definite on any matrix."""
+    ti.loop_config(serialize=True)
+    for i in range(A.rows[None]):
+        upper = 0.0
+        for e in range(A.row_start[i], A.upper_end[i]):
+            upper += A.val[e]
+        w.s[i] = upper
+        d = A.diag[i]
+        for e in range(A.upper_end[i], A.row_start[i + 1]):
+            j = A.col[e]
+            d -= A.val[e] * w.s[j] / w.dtilde[j]
+        w.dtilde[i] = ti.max(d, DILU_FLOOR * A.diag[i])
+
+
+@ti.kernel
+def cg_split(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: float,
+             max_iterations: ti.i32, diagonal: ti.template(), omega: float) -> ti.types.vector(3, ti.f64):
+    """CG preconditioned by M = W D̃⁻¹ Wᵀ with W = D̃ + L (L, U = Lᵀ the strict lower and upper parts of A), in
+    Eisenstat's (1981) form and one serial launch: one read of the matrix per iteration, where the plain form
+    reads it one and a half times (a product and two triangular sweeps). ``diagonal`` picks D̃ (static):
+    "ssor" D/ω (symmetric successive over-relaxation, relaxation ``omega``; at L/80 ~3.4 times fewer iterations
+    than Jacobi at ω = 1.6) or "dilu" the modified diagonal incomplete factorisation (``omega`` unused; at L/80
+    1.6 times fewer than SSOR), formed at the start of each solve in one pass over the lower entries.
+
+    CG runs on W⁻¹ A W⁻ᵀ in the variables rhat = W⁻¹ r and phat = Wᵀ p. Since A = W + Wᵀ − (2 D̃ − D), its
+    product is t + W⁻¹ (phat − (2 D̃ − D) t) with t = W⁻ᵀ phat: one backward solve over the upper entries and one
     forward solve over the lower ones, and t is the search direction p itself, so x is updated in place. r·z =
-    rhat·(D/ω) rhat and p·A p = phat·qhat. The forward pass also forms r = W rhat from the same entries, so the
+    rhat·D̃ rhat and p·A p = phat·qhat. The forward pass also forms r = W rhat from the same entries, so the
     stopping test ‖r‖² ≤ tolerance² ‖b‖² is on the residual in the original variables (the recurrence's; at L/80 it
     agreed with b − A x to 1e-9 of itself). Returns (iterations, ‖r‖², ‖b‖²).
     """
+    if ti.static(diagonal == "dilu"):
+        _modified_dilu_diagonal(A, w)
+    else:
+        _ssor_diagonal(A, w, omega)
     n = A.rows[None]
     bb = 0.0
     ti.loop_config(serialize=True)
@@ -356,14 +394,14 @@ def cg_ssor(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: 
     gamma = 0.0
     ti.loop_config(serialize=True)
     for i in range(n):
-        d = A.diag[i] / omega
+        d = w.dtilde[i]
         y = w.s[i]
         for e in range(A.upper_end[i], A.row_start[i + 1]):
             y -= A.val[e] * w.rhat[A.col[e]]
         w.rhat[i] = y / d
         gamma += w.rhat[i] * d * w.rhat[i]
-    _eisenstat_backward(A, w, 0.0, omega)
-    sums = _eisenstat_forward(A, w, omega)
+    _split_backward(A, w, 0.0)
+    sums = _split_forward(A, w)
     pq, rr = sums[0], sums[1]
     iterations = 0
     while bb > 0.0 and rr > tolerance_sq * bb and iterations < max_iterations and rr == rr:
@@ -376,13 +414,13 @@ def cg_ssor(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq: 
             x[i] += alpha * w.t[i]
             rhat = w.rhat[i] - alpha * w.qhat[i]
             w.rhat[i] = rhat
-            gamma_new += rhat * (A.diag[i] / omega) * rhat
+            gamma_new += rhat * w.dtilde[i] * rhat
         beta = 0.0
         if gamma > 0.0:
             beta = gamma_new / gamma
         gamma = gamma_new
-        _eisenstat_backward(A, w, beta, omega)
-        sums = _eisenstat_forward(A, w, omega)
+        _split_backward(A, w, beta)
+        sums = _split_forward(A, w)
         pq, rr = sums[0], sums[1]
         iterations += 1
     return ti.Vector([iterations, rr, bb])

@@ -17,7 +17,8 @@ from tidemmps import runtime
 from tidemmps.errors import SimulationError
 from tidemmps.mps import krylov as K
 
-PRECONDITIONERS = ("jacobi", "ssor")
+PRECONDITIONERS = ("jacobi", "ssor", "dilu")
+SPLIT = ("ssor", "dilu")  # the preconditioners of krylov.cg_split
 F32_RESTARTS = 3  # restarts of an f32 solve whose true (f64) residual missed the tolerance
 
 
@@ -93,8 +94,9 @@ class _Solver:
 class ConjugateGradient(_Solver):
     """Preconditioned conjugate gradient (Hestenes & Stiefel 1952), warm-started.
 
-    ``preconditioner``: "jacobi" (diagonal) or "ssor" (symmetric successive over-relaxation with ``relaxation``
-    ω, serial by nature, so meant for the CPU). On CPU (``runtime.LIGHT_LOOPS_SERIAL``) the whole solve is one
+    ``preconditioner``: "jacobi" (diagonal), "ssor" (symmetric successive over-relaxation with ``relaxation`` ω)
+    or "dilu" (the modified diagonal incomplete factorisation, ``krylov.cg_split``); the last two are serial by
+    nature, so meant for the CPU. On CPU (``runtime.LIGHT_LOOPS_SERIAL``) the whole solve is one
     serial kernel launch; Jacobi on a GPU is one launch of parallel loops per iteration (``parallel``: that path
     on any backend, for its tests; default: the backend's).
     """
@@ -109,15 +111,16 @@ class ConjugateGradient(_Solver):
         self.preconditioner, self.relaxation = preconditioner, relaxation
         self.parallel = preconditioner == "jacobi" and (not runtime.LIGHT_LOOPS_SERIAL if parallel is None
                                                         else parallel)
-        self.workspace = (K.SSORWork if preconditioner == "ssor" else K.ParallelWork if self.parallel
+        self.workspace = (K.SplitWork if preconditioner in SPLIT else K.ParallelWork if self.parallel
                           else K.PipelinedWork)
 
     def _solve(self, system: K.SparseSystem, x) -> SolveResult:
         work = self.prepare(system)
         if self.parallel:
             return self._solve_parallel(system, work, x)
-        if self.preconditioner == "ssor":
-            totals = K.cg_ssor(system, work, x, self.tolerance**2, self.max_iterations, self.relaxation)
+        if self.preconditioner in SPLIT:
+            totals = K.cg_split(system, work, x, self.tolerance**2, self.max_iterations, self.preconditioner,
+                                self.relaxation)
         else:
             totals = K.cg_pipelined(system, work, x, self.tolerance**2, self.max_iterations)
         return self._result(int(totals[0]), float(totals[1]), float(totals[2]))
@@ -166,7 +169,9 @@ class Jacobi(_Solver):
 
 
 def resolve_preconditioner(name: str) -> str:
-    """"auto" → SSOR on the CPU backend (serial sweeps), Jacobi on a GPU; other names unchanged."""
+    """"auto" → SSOR on the CPU backend (serial sweeps), Jacobi on a GPU; other names unchanged. (The modified
+    diagonal factorisation, "dilu", is faster on large systems but not the default yet: docs/validation/mps.md,
+    "Issue 15, third pass".)"""
     if name == "auto":
         return "ssor" if runtime.LIGHT_LOOPS_SERIAL else "jacobi"
     return name

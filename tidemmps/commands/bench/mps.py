@@ -1,7 +1,8 @@
 """``tidemmps bench --suite mps``: the dam break at several resolutions and the PPE solvers.
 
 1. The shipped dam break at several resolutions L/l0, with the default solver (SSOR-CG on the CPU), and the
-   finest again with the Jacobi-CG: particle count (fluid + wall + dummy), steps, wall time,
+   finest again with each other preconditioner of the CG (Jacobi, the modified diagonal incomplete
+   factorisation): particle count (fluid + wall + dummy), steps, wall time,
    particle-steps per second and mean PPE iterations, over ``steps`` steps after a warm-up (compilation and the
    first, cold-started pressure solves are outside the timed region).
 2. The same assembled PPE (the finest resolution, after the warm-up) solved to the same relative tolerance from
@@ -20,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from tidemmps.commands.tables import write_csv
-from tidemmps.mps.pressure_solvers import ConjugateGradient, resolve_preconditioner
+from tidemmps.mps.pressure_solvers import PRECONDITIONERS, SPLIT, ConjugateGradient, resolve_preconditioner
 from tidemmps.scene import builtin_scene_path, load_scene
 from tidemmps.scene.build import build_simulation
 
@@ -82,7 +83,7 @@ def bench_pressure_solvers(sim) -> list[dict]:
         return t, result, solver.state.p.to_numpy()
 
     t_ti, result, p_ti = in_kernel("jacobi")
-    t_ssor, result_ssor, p_ssor = in_kernel("ssor")
+    split = {name: in_kernel(name) for name in SPLIT}
     inv_diag = 1.0 / A.diagonal()
     M = linalg.LinearOperator(A.shape, matvec=lambda r: inv_diag * r)
     counter = []
@@ -102,7 +103,8 @@ def bench_pressure_solvers(sim) -> list[dict]:
                 "error_vs_direct_rel": float(np.linalg.norm(p - p_lu) / scale)}
 
     rows = [row("taichi_cg", t_ti, p_ti, result.iterations), row("scipy_cg", t_sp, p_sp, len(counter)),
-            row("scipy_spsolve", t_lu, p_lu, 0), row("taichi_cg_ssor", t_ssor, p_ssor, result_ssor.iterations)]
+            row("scipy_spsolve", t_lu, p_lu, 0)]
+    rows += [row(f"taichi_cg_{name}", t, p, r.iterations) for name, (t, r, p) in split.items()]
     return rows + [row(*amg) for amg in _pyamg_solves(A, b, tol)]
 
 
@@ -140,7 +142,7 @@ def scaling_exponent(rows: list[dict]) -> float:
     return float(np.polyfit(n, t, 1)[0]) if len(rows) > 1 else float("nan")
 
 
-def mps_chart(path: Path, rows: list[dict], solvers: list[dict], exponent: float, jacobi: dict) -> Path:
+def mps_chart(path: Path, rows: list[dict], solvers: list[dict], exponent: float, others: list[dict]) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -150,13 +152,15 @@ def mps_chart(path: Path, rows: list[dict], solvers: list[dict], exponent: float
     n = [r["particles"] for r in rows]
     label = f"{rows[0]['preconditioner']}-CG (default)"
     a.loglog(n, [r["ms_per_step"] for r in rows], "o-", label=label)
-    a.loglog(jacobi["particles"], jacobi["ms_per_step"], "s", label="jacobi-CG")
+    for other, marker in zip(others, "sD^v"):
+        a.loglog(other["particles"], other["ms_per_step"], marker, label=f"{other['preconditioner']}-CG")
     a.set(xlabel="particles (fluid + wall + dummy)", ylabel="ms per step",
           title=f"dam break: time per step ~ N^{exponent:.2f}")
     a.legend()
     b.semilogx(n, [r["particle_steps_per_s"] for r in rows], "o-", label=label)
-    b.semilogx(jacobi["particles"], jacobi["particle_steps_per_s"], "s", label="jacobi-CG")
-    b.axhline(3e5, color="grey", ls="--", label="target 300 000")
+    for other, marker in zip(others, "sD^v"):
+        b.semilogx(other["particles"], other["particle_steps_per_s"], marker, label=f"{other['preconditioner']}-CG")
+    b.axhline(6e5, color="grey", ls="--", label="issue 15's target at L/80, 600 000")
     b.set(xlabel="particles", ylabel="particle-steps / s", title="throughput")
     b.legend()
     c.bar([s["solver"] for s in solvers], [s["time_s"] * 1e3 for s in solvers])
@@ -178,19 +182,23 @@ def run_mps_suite(out_dir: Path, resolutions: list[int], steps: int) -> tuple[li
               f"{row['particle_steps_per_s']:.0f} particle-steps/s, {row['ppe_iterations_mean']:.0f} PPE iterations",
               flush=True)
     finest = rows[-1]["resolution"]
-    jacobi_row, _ = bench_resolution(finest, steps, "jacobi")
-    print(f"L/{finest} with the Jacobi preconditioner: {jacobi_row['ms_per_step']:.1f} ms/step, "
-          f"{jacobi_row['particle_steps_per_s']:.0f} particle-steps/s, {jacobi_row['ppe_iterations_mean']:.0f} PPE "
-          "iterations", flush=True)
+    others = []
+    for preconditioner in PRECONDITIONERS:
+        if preconditioner == rows[-1]["preconditioner"]:
+            continue
+        other, _ = bench_resolution(finest, steps, preconditioner)
+        others.append(other)
+        print(f"L/{finest} with the {preconditioner} preconditioner: {other['ms_per_step']:.1f} ms/step, "
+              f"{other['particle_steps_per_s']:.0f} particle-steps/s, {other['ppe_iterations_mean']:.0f} PPE "
+              "iterations", flush=True)
     solvers = bench_pressure_solvers(sim)
     for s in solvers:
         print(f"PPE {s['solver']}: {s['time_s'] * 1e3:.1f} ms, {s['iterations']} iterations, "
               f"{s['time_ratio_vs_taichi_cg']:.2f}x the in-kernel CG time, error {s['error_vs_direct_rel']:.1e}")
     exponent = scaling_exponent(rows)
     print(f"time per step grows as N^{exponent:.2f}")
-    for r in rows:
+    for r in rows + others:
         r["scaling_exponent"] = exponent
-    jacobi_row["scaling_exponent"] = exponent
-    return rows, [write_csv(out_dir / "bench_mps.csv", rows + [jacobi_row]),
+    return rows, [write_csv(out_dir / "bench_mps.csv", rows + others),
                   write_csv(out_dir / "bench_ppe.csv", solvers),
-                  mps_chart(out_dir / "bench.png", rows, solvers, exponent, jacobi_row)]
+                  mps_chart(out_dir / "bench.png", rows, solvers, exponent, others)]
