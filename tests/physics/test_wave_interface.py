@@ -109,13 +109,13 @@ def measured_start(recorder) -> float:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured: this 12 s run (two MPS steps per exchange, 4 periods from 4.4 s, "
-                   "the build-up included) misses at the node m10_5 (+0.136 H; the others -0.064 ... +0.008 H); the "
-                   "documented 25 s runs over 10 periods: two-way -0.120 ... +0.030 H (the antinode m11_5 misses), "
-                   "one-way -0.070 ... +0.051 H; docs/validation/coupling.md §7d")
 def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
     """Over the measured periods, the mean wave height at each MPS gauge in front of the wall (depth-method gauges)
-    is that of the same gauge in the Boussinesq-only flume within 10 % of H."""
+    is that of the same gauge in the Boussinesq-only flume within 10 % of H. Measured on this 12 s run (4 periods from
+    4.4 s, the build-up included): −0.051 … +0.096 H, the node m10_5 the worst, since the MPS surface beside the
+    piston is read beyond the wall particles' reach (3–9 l0; the old 0.5–4.5 l0 strip: +0.136 H at m10_5). The
+    documented 25 s runs over 10 periods: worst 0.052 and 0.080 H on two round-off paths (docs/validation/coupling.md
+    §7e)."""
     coupled, alone = flumes
     worst = 0.0
     for name in MPS_GAUGES:

@@ -22,7 +22,7 @@ import taichi as ti
 
 from tidemmps import runtime
 
-DILU_FLOOR = 0.05  # D̃ ≥ this × a_ii in the modified diagonal factorisation (a guard; the PPE's is ≥ 0.24 a_ii)
+DILU_FLOOR = 0.05  # D̃ ≥ this × a_ii in the modified diagonal factorisation (a guard; 0.24 a_ii was the least at L/80)
 
 
 @ti.data_oriented
