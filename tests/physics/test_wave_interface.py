@@ -26,8 +26,8 @@ GRAVITY = 9.81
 PERIOD = 1.9          # coupled_wall.toml
 HEIGHT = 0.08
 STILL_WATER_LEVEL = 0.4
-MEASURED_PERIODS = 4  # the test's run: 12 s (the build-up included); the documented one has 10 in 25 s
-STOP = 12.0          # (docs/validation/coupling.md §7b)
+MEASURED_PERIODS = 10  # the issue's 10 periods, the last of the 25 s run
+STOP = 25.0          # the scene's: the 3-period ramp, the travel to the wall and back, 10 periods
 MPS_GAUGES = ("m10_5", "m11_0", "m11_5", "m12_0", "m12_5", "m12_9")
 
 
@@ -111,11 +111,12 @@ def measured_start(recorder) -> float:
 @pytest.mark.slow
 def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
     """Over the measured periods, the mean wave height at each MPS gauge in front of the wall (depth-method gauges)
-    is that of the same gauge in the Boussinesq-only flume within 10 % of H. Measured on this 12 s run (4 periods from
-    4.4 s, the build-up included): −0.051 … +0.096 H, the node m10_5 the worst, since the MPS surface beside the
-    piston is read beyond the wall particles' reach (3–9 l0; the old 0.5–4.5 l0 strip: +0.136 H at m10_5). The
-    documented 25 s runs over 10 periods: worst 0.052 and 0.080 H on two round-off paths (docs/validation/coupling.md
-    §7e)."""
+    is that of the same gauge in the Boussinesq-only flume within 10 % of H, over the issue's 10 periods. Measured
+    on this run (Δt = 2.5 ms, two MPS steps per exchange): −0.078 … +0.065 H, since the MPS surface beside the
+    piston is read beyond the wall particles' reach (3–9 l0). The documented runs at Δt = 2 ms: worst 0.052 and
+    0.080 H on two round-off paths, 0.095 H at l0 = 1 cm; with the old 0.5–4.5 l0 strip 0.10–0.14 H
+    (docs/validation/coupling.md §7e). A 12 s run of 4 periods, the build-up included, is no proxy for it: on two
+    round-off paths it read 0.096 and 0.146 H."""
     coupled, alone = flumes
     worst = 0.0
     for name in MPS_GAUGES:

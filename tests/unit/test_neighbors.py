@@ -1,6 +1,5 @@
-"""The cell list against brute force: every j ≠ i with |x_j − x_i| < radius, those within the near radius first
-(the head the density-radius operators walk), on a real scene's lattice (walls, corners) and on jittered
-positions that reach into the first and last cells and outside the grid."""
+"""The cell list against brute force: every j ≠ i with |x_j − x_i| < radius, on a real scene's lattice (walls,
+corners) and on jittered positions that reach into the first and last cells and outside the grid."""
 
 from __future__ import annotations
 
@@ -56,28 +55,18 @@ def listed(cell_list, n: int) -> list[np.ndarray]:
     return [neighbors[i, : counts[i]] for i in range(n)]
 
 
-def assert_same_sets(x: np.ndarray, rows, radius: float, what: str) -> None:
-    """Each row of ``rows`` is the set of j ≠ i within ``radius`` of particle i (pairs at the radius to round-off
-    either way)."""
-    expected, gap = brute_force(x, radius)
-    tie = NEIGHBOR_RADIUS_TIE_REL * radius**2
-    for i, row in enumerate(rows):
+def assert_matches_brute_force(cell_list, x: np.ndarray) -> None:
+    n = len(x)
+    expected, gap = brute_force(x, cell_list.radius)
+    tie = NEIGHBOR_RADIUS_TIE_REL * cell_list.radius**2
+    for i, row in enumerate(listed(cell_list, n)):
         got = row.tolist()
         assert len(got) == len(set(got)), f"particle {i} lists a neighbour twice: {sorted(got)}"
         for j in set(got) ^ expected[i]:
-            distance = np.sqrt(gap[i, j] + radius**2)
+            distance = np.sqrt(gap[i, j] + cell_list.radius**2)
             assert abs(gap[i, j]) <= tie, (
-                f"particle {i} at {x[i]}: {what} neighbour {j} at {x[j]} (|d| = {distance:.6g}, radius "
-                f"{radius:.6g}) is {'listed but outside' if j in got else 'missing'}")
-
-
-def assert_matches_brute_force(cell_list, x: np.ndarray) -> None:
-    """The whole list within the radius, and its head (``near_count`` entries) within the near radius."""
-    n = len(x)
-    assert_same_sets(x, listed(cell_list, n), cell_list.radius, "listed")
-    near = cell_list.near_count.to_numpy()
-    assert_same_sets(x, [row[: near[i]] for i, row in enumerate(listed(cell_list, n))], cell_list.near_radius,
-                     "near")
+                f"particle {i} at {x[i]}: neighbour {j} at {x[j]} (|d| = {distance:.6g}, radius "
+                f"{cell_list.radius:.6g}) is {'listed but outside' if j in got else 'missing'}")
 
 
 def test_lattice_lists_equal_brute_force(solver, lattice):
@@ -85,11 +74,9 @@ def test_lattice_lists_equal_brute_force(solver, lattice):
     use_positions(solver, lattice)
     assert_matches_brute_force(cell_list, lattice)
     counts = cell_list.neighbor_count.to_numpy()
-    # a full lattice disc of r = 3.4 l0 holds 36 sites, one of r = 2.4 l0 (r_e,n + the skin) 20; walls and dummies
-    # complete them for fluid at the walls
+    # a full lattice disc of r = 3.4 l0 holds 36 sites; walls and dummies complete it for fluid at the walls
     fluid = state.kind.to_numpy() == FLUID
     assert counts[fluid].max() == 36
-    assert cell_list.near_count.to_numpy()[fluid].max() == 20
 
 
 def test_lists_are_symmetric(solver, lattice):

@@ -1,8 +1,7 @@
 """The pointwise MPS operators (``@ti.func``), composed by the kernels (``kernels_*.py``); docs/physics.md §1–2.
 
 Every operator is a sum over the neighbour list of particle ``i``, written as a *visit* of one neighbour ``j``
-folded over the list by :func:`fold_neighbors` (the one neighbour loop of the package; :func:`fold_near_neighbors`
-walks only its head, the neighbours within the density radius r_e,n plus the skin). A visit has the signature
+folded over the list by :func:`fold_neighbors` (the one neighbour loop of the package). A visit has the signature
 ``visit(state, f, c, i, j, acc) -> acc``: ``state`` the particle fields (``particles.state.ParticleState``), ``f``
 the solver's work fields (``mps.fields.MPSFields``), ``c`` the constants struct (``f.const[None]``, by value).
 Each operator is tested on its own against a host evaluation (``tests/unit/test_pointwise_operators.py``); the
@@ -43,16 +42,6 @@ def fold_neighbors(nb: ti.template(), i, visit: ti.template(), state: ti.templat
     return acc
 
 
-@ti.func
-def fold_near_neighbors(nb: ti.template(), i, visit: ti.template(), state: ti.template(), f: ti.template(), c,
-                        acc):
-    """The same over the head of the list, the neighbours listed within ``nb.near_radius`` (≥ r_e,n and the
-    collision distance plus the skin: the solver sets it so), for the operators of the density radius."""
-    for k in range(nb.near_count[i]):
-        acc = visit(state, f, c, i, nb.neighbors[i, k], acc)
-    return acc
-
-
 # --- number density and its time derivative ---------------------------------------------------------------------
 @ti.func
 def _visit_number_density(state: ti.template(), f: ti.template(), c, i, j, acc):
@@ -62,7 +51,7 @@ def _visit_number_density(state: ti.template(), f: ti.template(), c, i, j, acc):
 @ti.func
 def number_density(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """n_i = Σ_j w(r_ij, re_n) over all neighbours (wall and dummy included)."""
-    return fold_near_neighbors(nb, i, _visit_number_density, state, f, c, 0.0)
+    return fold_neighbors(nb, i, _visit_number_density, state, f, c, 0.0)
 
 
 @ti.func
@@ -78,7 +67,7 @@ def _visit_density_rate(state: ti.template(), f: ti.template(), c, i, j, acc):
 def density_rate(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """(Dn/Dt)_i = Σ_j (∂w/∂r)(r_ij) r_ij·u_ij / r_ij = −Σ_j (r_e/r_ij³) r_ij·u_ij over the neighbours within r_e of
     the number density (docs/physics.md §2.2); negative where the neighbours move apart."""
-    return fold_near_neighbors(nb, i, _visit_density_rate, state, f, c, 0.0)
+    return fold_neighbors(nb, i, _visit_density_rate, state, f, c, 0.0)
 
 
 # --- divergence and Laplacian -------------------------------------------------------------------------------------
@@ -95,7 +84,7 @@ def _visit_divergence(state: ti.template(), f: ti.template(), c, i, j, acc):
 @ti.func
 def divergence(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """⟨∇·u⟩_i = (d/n0) Σ_j (u_j − u_i)·r_ij w(r_ij, re_n) / r_ij² over all neighbours (docs/physics.md §1.2)."""
-    return 2.0 / c.n0_n * fold_near_neighbors(nb, i, _visit_divergence, state, f, c, 0.0)
+    return 2.0 / c.n0_n * fold_neighbors(nb, i, _visit_divergence, state, f, c, 0.0)
 
 
 @ti.func
@@ -122,7 +111,7 @@ def _visit_minimum_pressure(state: ti.template(), f: ti.template(), c, i, j, acc
 @ti.func
 def minimum_pressure(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """p̂_i = min(p_i, min_j p_j) over the non-dummy neighbours within re_n (Koshizuka et al. 1998)."""
-    return fold_near_neighbors(nb, i, _visit_minimum_pressure, state, f, c, state.p[i])
+    return fold_neighbors(nb, i, _visit_minimum_pressure, state, f, c, state.p[i])
 
 
 @ti.func
@@ -146,7 +135,7 @@ def gradient_sums(state: ti.template(), nb: ti.template(), f: ti.template(), c, 
     """Over the non-dummy neighbours within re_n: ``grad`` = Σ_j Δp_ij r_ij w / r² with Δp_ij = p_j − p̂_i (KO98) or
     (p_i + p_j) − (p̂_i + p̂_j) (CMPS, Khayyer & Gotoh 2008), and ``moment`` M = Σ_j w r_ij ⊗ r_ij / r²."""
     zero = GradientSums(grad=ti.Vector([0.0, 0.0]), moment=ti.Matrix([[0.0, 0.0], [0.0, 0.0]]))
-    return fold_near_neighbors(nb, i, _visit_gradient, state, f, c, zero)
+    return fold_neighbors(nb, i, _visit_gradient, state, f, c, zero)
 
 
 @ti.func
@@ -181,4 +170,4 @@ def _visit_collision(state: ti.template(), f: ti.template(), c, i, j, acc):
 def collision_impulse(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """Δu_i of the inelastic collision model (docs/physics.md §1.6): for every neighbour closer than the collision
     distance that approaches, (1+e)/2 (u_ij·n) n from a fluid partner, (1+e)(u_ij·n) n from a wall (infinite mass)."""
-    return fold_near_neighbors(nb, i, _visit_collision, state, f, c, ti.Vector([0.0, 0.0]))
+    return fold_neighbors(nb, i, _visit_collision, state, f, c, ti.Vector([0.0, 0.0]))

@@ -72,10 +72,8 @@ class MPSSolver(Stage):
         x0, x1, z0, z1 = s.bounds
         m = s.grid_margin + l0
         self.list_radius = max(self.const_n.re, self.const_l.re) + SKIN * l0
-        # the operators of the density radius (and the collisions) walk only the list's near head
-        near_radius = max(self.const_n.re, s.collision_distance * l0) + SKIN * l0
         self.neighbors = CellList(self.state.count, (x0 - m, z0 - m), (x1 + m, z1 + m), self.list_radius,
-                                  NEIGHBOR_CAPACITY, near_radius)
+                                  NEIGHBOR_CAPACITY)
         self.fields = MPSFields(self.state.count, NEIGHBOR_CAPACITY, self.state.active)
         self.pressure_solver = make_pressure_solver(s)
         self.pressure_solver.prepare(self.fields.system)

@@ -4,9 +4,7 @@ The grid covers a box (the domain plus its wall layers); particles outside it ar
 cells, so they are still found (escape is detected elsewhere). Within each cell particle indices are sorted,
 so the neighbour order — and every floating-point sum over neighbours — is the same on every run.
 
-``neighbors[i, k]`` for ``k < neighbor_count[i]``: indices of all particles ``j ≠ i`` with ``|x_j − x_i| < radius``,
-those closer than ``near_radius`` first (``k < near_count[i]``), so that an operator of a shorter reach walks only
-them: at r_e = 2.1 l0 in a 3.4 l0 list, 20 of 36 slots (both with the 0.3 l0 skin).
+``neighbors[i, k]`` for ``k < neighbor_count[i]``: indices of all particles ``j ≠ i`` with ``|x_j − x_i| < radius``.
 """
 
 
@@ -19,9 +17,8 @@ from tidemmps.errors import SimulationError
 @ti.data_oriented
 class CellList:
     def __init__(self, capacity: int, lower: tuple[float, float], upper: tuple[float, float],
-                 radius: float, max_neighbors: int, near_radius: float | None = None):
+                 radius: float, max_neighbors: int):
         self.radius = radius
-        self.near_radius = radius if near_radius is None else min(near_radius, radius)
         self.max_neighbors = max_neighbors
         self.lower = ti.Vector([float(lower[0]), float(lower[1])])
         self.cell_size = radius
@@ -35,7 +32,6 @@ class CellList:
         self.sorted = ti.field(ti.i32, capacity)
         self.neighbors = ti.field(ti.i32, (capacity, max_neighbors))
         self.neighbor_count = ti.field(ti.i32, capacity)
-        self.near_count = ti.field(ti.i32, capacity)
 
     @ti.func
     def cell_coords(self, x):
@@ -92,34 +88,19 @@ class CellList:
         return acc
 
     @ti.func
-    def _list(self, i, j, count):
-        if count < self.max_neighbors:
-            self.neighbors[i, count] = j
-        return count + 1
-
-    @ti.func
-    def _visit_near(self, x: ti.template(), point, i, j, count):
+    def _visit_within_radius(self, x: ti.template(), point, i, j, count):
         d = x[j] - point
-        if j != i and d.dot(d) < self.near_radius * self.near_radius:
-            count = self._list(i, j, count)
-        return count
-
-    @ti.func
-    def _visit_far(self, x: ti.template(), point, i, j, count):
-        d = x[j] - point
-        r2 = d.dot(d)
-        if j != i and self.near_radius * self.near_radius <= r2 < self.radius * self.radius:
-            count = self._list(i, j, count)
+        if j != i and d.dot(d) < self.radius * self.radius:
+            if count < self.max_neighbors:
+                self.neighbors[i, count] = j
+            count += 1
         return count
 
     @ti.kernel
     def _gather(self, x: ti.template(), n: ti.i32) -> ti.i32:
         overflow = 0
         for i in range(n):
-            count = self.fold_stencil(x[i], self._visit_near, x, i, 0)
-            self.near_count[i] = ti.min(count, self.max_neighbors)
-            if ti.static(self.near_radius < self.radius):
-                count = self.fold_stencil(x[i], self._visit_far, x, i, count)
+            count = self.fold_stencil(x[i], self._visit_within_radius, x, i, 0)
             if count > self.max_neighbors:
                 overflow = ti.max(overflow, count)
                 count = self.max_neighbors
