@@ -77,10 +77,10 @@ class PipelinedWork:
 @ti.data_oriented
 class SplitWork:
     """rhat = W⁻¹ r, phat = Wᵀ p, t = W⁻ᵀ phat (= p), s the forward solve, qhat = W⁻¹ A p (W = D̃ + L), dtilde the
-    preconditioner's diagonal D̃."""
+    preconditioner's diagonal D̃ and excess = 2 D̃ − D."""
 
     def __init__(self, count: int):
-        _vectors(self, count, "rhat phat t s qhat dtilde")
+        _vectors(self, count, "rhat phat t s qhat dtilde excess")
 
 
 @ti.data_oriented
@@ -318,7 +318,7 @@ def _split_forward(A: ti.template(), w: ti.template()) -> ti.types.vector(2, ti.
     for i in range(A.rows[None]):
         d = w.dtilde[i]
         t = w.t[i]
-        s = w.phat[i] - (2.0 * d - A.diag[i]) * t
+        s = w.phat[i] - w.excess[i] * t
         r = d * w.rhat[i]
         for e in range(A.upper_end[i], A.row_start[i + 1]):
             j = A.col[e]
@@ -336,10 +336,12 @@ def _split_forward(A: ti.template(), w: ti.template()) -> ti.types.vector(2, ti.
 
 @ti.func
 def _ssor_diagonal(A: ti.template(), w: ti.template(), omega):
-    """D̃ = D/ω: M = (D/ω + L) (D/ω)⁻¹ (D/ω + U), SSOR up to the factor ω/(2 − ω), which changes no iterate."""
+    """D̃ = D/ω: M = (D/ω + L) (D/ω)⁻¹ (D/ω + U), SSOR up to the factor ω/(2 − ω), which changes no iterate;
+    2 D̃ − D formed as (2/ω − 1) D."""
     ti.loop_config(serialize=True)
     for i in range(A.rows[None]):
         w.dtilde[i] = A.diag[i] / omega
+        w.excess[i] = (2.0 / omega - 1.0) * A.diag[i]
 
 
 @ti.func
@@ -360,7 +362,9 @@ def _modified_dilu_diagonal(A: ti.template(), w: ti.template()):
         for e in range(A.upper_end[i], A.row_start[i + 1]):
             j = A.col[e]
             d -= A.val[e] * w.s[j] / w.dtilde[j]
-        w.dtilde[i] = ti.max(d, DILU_FLOOR * A.diag[i])
+        d = ti.max(d, DILU_FLOOR * A.diag[i])
+        w.dtilde[i] = d
+        w.excess[i] = 2.0 * d - A.diag[i]
 
 
 @ti.kernel
