@@ -113,8 +113,9 @@ def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
     """Over the measured periods, the mean wave height at each MPS gauge in front of the wall (depth-method gauges)
     is that of the same gauge in the Boussinesq-only flume within 10 % of H, over the issue's 10 periods. Measured
     on this run (Δt = 2.5 ms, two MPS steps per exchange): −0.087 … +0.044 H, since the MPS surface beside the
-    piston is read beyond the wall particles' reach (3–9 l0). The documented runs at Δt = 2 ms: worst 0.052 and
-    0.080 H on two round-off paths, 0.095 H at l0 = 1 cm; with the old 0.5–4.5 l0 strip 0.10–0.14 H
+    piston is read beyond the wall particles' reach (3–9 l0). The documented runs at Δt = 2 ms: worst 0.080 H two-way
+    and 0.086 H one-way on the shipped code, 0.052 and 0.080 H two-way on two other round-off paths, 0.095 H at
+    l0 = 1 cm; with the old 0.5–4.5 l0 strip 0.10–0.14 H
     (docs/validation/coupling.md §7e). A 12 s run of 4 periods, the build-up included, is no proxy for it: on two
     round-off paths it read 0.096 and 0.146 H."""
     coupled, alone = flumes
@@ -134,8 +135,8 @@ def test_reflected_wave_leaves_offshore(flumes):
     """The standing wave does not grow (the reflected wave leaves through the interface into the sponge): from
     the first two measured periods to the last two, the mean height at each gauge changes by less than 15 % of H
     more than in the wave model alone (an interface that traps the reflection grew it by 60 %). The offshore wave
-    heights and the reflection coefficient on the wave grid are printed (docs/validation/coupling.md §7d: 0.63
-    against the wave model's 0.84 in the 25 s run)."""
+    heights and the reflection coefficient on the wave grid are printed (docs/validation/coupling.md §7e: 0.61–0.63
+    against the wave model's 0.84 in the 25 s runs)."""
     coupled, alone = flumes
     for name in MPS_GAUGES:
         a = period_heights(*_series(coupled, name), PERIOD, measured_start(coupled))

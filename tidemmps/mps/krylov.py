@@ -76,8 +76,9 @@ class PipelinedWork:
 
 @ti.data_oriented
 class SplitWork:
-    """rhat = W⁻¹ r, phat = Wᵀ p, t = W⁻ᵀ phat (= p), s the forward solve, qhat = W⁻¹ A p (W = D̃ + L), dtilde the
-    preconditioner's diagonal D̃ and excess = 2 D̃ − D."""
+    """rhat = W⁻¹ r, phat = Wᵀ p, t = W⁻ᵀ phat (= p), qhat = W⁻¹ A p (W = D̃ + L), dtilde the preconditioner's
+    diagonal D̃ and excess = 2 D̃ − D; s a scratch vector: the dilu rows' upper sums while D̃ is formed, then the
+    initial residual, then each iteration's forward solve."""
 
     def __init__(self, count: int):
         _vectors(self, count, "rhat phat t s qhat dtilde excess")
@@ -351,7 +352,7 @@ def _modified_dilu_diagonal(A: ti.template(), w: ti.template()):
     on the diagonal only, so that the factors are A's own triangles and Eisenstat's trick applies). One ascending
     pass: row i's upper sum (kept in ``w.s``, free until the solve) and its D̃ from the rows before it. For a
     diagonally dominant M-matrix, which the PPE is, D̃ > 0; ``DILU_FLOOR`` a_ii bounds it below all the same, so
-    that M stays positive definite on any matrix."""
+    that M stays positive definite on any matrix with a positive diagonal."""
     ti.loop_config(serialize=True)
     for i in range(A.rows[None]):
         upper = 0.0
@@ -375,7 +376,7 @@ def cg_split(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq:
     reads it one and a half times (a product and two triangular sweeps). ``diagonal`` picks D̃ (static):
     "ssor" D/ω (symmetric successive over-relaxation, relaxation ``omega``; at L/80 ~3.4 times fewer iterations
     than Jacobi at ω = 1.6) or "dilu" the modified diagonal incomplete factorisation (``omega`` unused; at L/80
-    1.6 times fewer than SSOR), formed at the start of each solve in one pass over the lower entries.
+    1.6 times fewer than SSOR), formed at the start of each solve in one ascending pass over the rows.
 
     CG runs on W⁻¹ A W⁻ᵀ in the variables rhat = W⁻¹ r and phat = Wᵀ p. Since A = W + Wᵀ − (2 D̃ − D), its
     product is t + W⁻¹ (phat − (2 D̃ − D) t) with t = W⁻ᵀ phat: one backward solve over the upper entries and one
