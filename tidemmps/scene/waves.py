@@ -157,7 +157,8 @@ class InterfaceConfig(SceneModel):
     level_offset: float = Field(3.0, ge=0, description="Distance from the piston face to the strip where the MPS "
                                 "surface is measured, in l0 [-]; 3 puts the strip beyond the reach of the piston's "
                                 "wall particles at the default Laplacian radius (r_e = 3.1 l0 from their centres, "
-                                "0.5 l0 behind the face; a larger radius wants a larger offset), whose layer biased the measured surface (docs/validation/coupling.md §7e).")
+                                "0.5 l0 behind the face; a larger radius wants a larger offset), whose layer biased "
+                                "the measured surface (docs/validation/coupling.md §7e).")
     level_width: float = Field(6.0, ge=2, description="Width of that strip in l0; the elevation is the water's "
                                "depth there (its particles weighted by a hat over the strip) less the still depth [-].")
     absorption_period: float = Field(0.0, ge=0, description="Wave period whose phase speed c the open end and the "
