@@ -70,14 +70,15 @@ FLOATING_DRAFT_REL = 0.05  # issue 4: equilibrium draft within 5 % of the block 
 SEEPAGE_HEAD_LOSS_REL = 0.10  # issue 4: head loss through the duct vs the drag law's integral
 # Volume from the mean number density of interior particles; the PPE keeps n within a fraction of a percent of n0.
 POROUS_VOLUME_REL = 0.01
-# A floating block released in settled water: its mechanical energy never exceeds the value at release (up to
-# the pressure noise of the still water, a few percent of the release energy), and it decays.
+# A floating block released in settled water (l0 = d0 = 5 mm, 16 x 8 particles per block): its mechanical energy
+# never exceeds the value at release (up to the pressure noise of the still water, a few percent of the release
+# energy), and it decays.
 ENERGY_GAIN_REL = 0.05
-# The last 0.3 s hold less than this fraction of the release energy. After the first swing the block is driven
-# by the still water's pressure noise (±20 N/m on a 16 N/m weight): runs that differ only at round-off level
-# (mps.solver_tolerance 1e-6, 1e-7, 1e-8; CG recurrences and warm starts) measured 0.10-0.34, so this bound
-# sits above that noise floor; a block that does not decay at all reads about 1.
-ENERGY_DECAY_FRACTION = 0.5
+# The last 0.3 s (1.2 s after the release) hold less than this fraction of the release energy; a block that does
+# not decay reads about 1. Measured 0.006-0.009 on four round-off paths (SSOR and dilu preconditioners, solver
+# tolerances 1e-5 to 1e-7). At l0 = 1 cm the still water's pressure noise (±20 N/m on a 16 N/m weight) kept the
+# floor at 0.07-0.54 of the release energy, path by path, which is why the test runs at 5 mm.
+ENERGY_DECAY_FRACTION = 0.1
 
 # --- offshore waves, the Boussinesq model (issue 5) -------------------------------------------------------------
 ANALYTIC_TABLE_ABS = 1e-5  # the dispersion CSV prints c/√(gh) to six significant digits
@@ -126,5 +127,8 @@ ADDED_MASS_RECTANGLE_2_1 = 1.36
 # Issue 17, the soak: blocks resting on the mound under still water (scenes/soak_mound_blocks.toml, 60 s
 # documented in docs/checkpoints.md; the test runs a part of it).
 SOAK_CREEP_D0 = 0.01  # [d0] largest block displacement after settling
-SOAK_LEVEL_REL = 0.005  # mean level of the three gauges against the fill level, relative to the depth
+# Mean level of the three gauges against the fill level [l0]: the still-tank bound of issue 15. The rise is the
+# MPS's surface lift (docs/validation/mps.md); 3 s read +1.31 to +2.67 mm (0.07-0.13 l0) on ten round-off paths
+# (SSOR and dilu preconditioners). The water's mass itself is exact (no particle leaves).
+SOAK_LEVEL_L0 = 0.25
 SOAK_TEST_TIME = 3.0  # [s] simulated in the test (settled from 1 s)

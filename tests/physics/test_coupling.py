@@ -149,14 +149,15 @@ def test_dense_block_sinks_and_rests_on_the_floor(still_water):
     assert np.ptp(position[late, 1]) < 0.1 * L0  # and stays down
 
 
-def test_floating_block_released_off_equilibrium_never_gains_energy():
-    scene = load_named_scene("block_in_still_water", ["block[2].fixed=true", "time.stop=2.0"])
-    _, recorder = run_in_memory(scene)
+def test_floating_block_released_off_equilibrium_never_gains_energy(still_water_fine):
+    """The fine tank's floating block, released 1 cm below its floating draft: its mechanical energy (with the
+    hydrostatic heave stiffness ρ g W) never exceeds the value at release and has decayed 1.2 s later."""
+    scene, _, recorder = still_water_fine
     spec = next(b for b in recorder.info.blocks if b.name == "floating")
     t, position = recorder.block_series("floating", "position")
     _, velocity = recorder.block_series("floating", "velocity")
     _, spin = recorder.block_series("floating", "angular_velocity")
-    release = scene.block[1].release_time
+    release = scene.block[0].release_time
     after = t >= release
     z_eq = position[t > t[-1] - 0.3, 1].mean()
     stiffness = scene.physics.density * scene.physics.gravity * np.ptp(spec.outline[:, 0])  # ρ g W per unit width

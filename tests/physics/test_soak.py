@@ -31,11 +31,12 @@ def test_resting_blocks_do_not_creep(soak):
 
 
 def test_the_water_keeps_its_volume(soak):
-    _, simulation, recorder, _ = soak
+    scene, simulation, recorder, _ = soak
     assert simulation.counts()["removed"] == 0  # no water leaves: the mass is exact
     levels = []
     for name in GAUGES:
         t, value = recorder.probe_series(name)
         levels.append(value[t > 1.0, 0].mean())
     rise = np.mean(levels) - FILL_LEVEL
-    assert abs(rise) < tol.SOAK_LEVEL_REL * FILL_LEVEL, f"mean level {rise * 1e3:+.2f} mm"
+    l0 = scene.mps.particle_spacing
+    assert abs(rise) < tol.SOAK_LEVEL_L0 * l0, f"mean level {rise * 1e3:+.2f} mm = {rise / l0:+.3f} l0"

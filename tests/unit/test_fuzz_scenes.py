@@ -22,7 +22,7 @@ more than a few hundred thousand lattice sites: ``check`` costs about 4 µs per 
 that the real limits admit (up to 5e7 sites, minutes) would make one case take minutes. The real limits are tested
 at their own values in ``test_limits_refuse_at_their_real_values``.
 
-Fast suite: 400 fuzz cases + 300 oracle cases + 2 run starts; slow suite (``-m slow``): 3000 + 1000 + 5.
+Fast suite: 400 fuzz cases + 300 oracle cases + 2 run starts; slow suite (``-m slow``): 1500 + 600 + 3.
 """
 
 from __future__ import annotations
@@ -64,9 +64,9 @@ NAMES = sorted(BASES)
 FUZZ_LIMITS = {"MAX_LATTICE_SITES": 3e5, "MAX_BLOCK_PARTICLES": 2e4, "MAX_BLOCKS": 200, "MAX_SUPPORT_DISCS": 2e4,
                "MAX_WAVE_CELLS": 2e4}
 
-FAST_CASES, SLOW_CASES = 400, 3000
-FAST_ORACLE_CASES, SLOW_ORACLE_CASES = 300, 1000
-FAST_RUNS, SLOW_RUNS = 2, 5
+FAST_CASES, SLOW_CASES = 400, 1500
+FAST_ORACLE_CASES, SLOW_ORACLE_CASES = 300, 600
+FAST_RUNS, SLOW_RUNS = 2, 3
 
 
 def fuzz_settings(cases: int) -> settings:

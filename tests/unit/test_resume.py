@@ -18,7 +18,7 @@ from tests.tools.compare_runs import datasets
 from tests.unit.test_cli_and_recordings import cli_env, tidemmps, verify_rrd
 
 CASES = {  # scene -> (overrides, steps before the stop); the block scene also writes and resumes its rerun file
-    "dam_break": (["time.stop=0.016", "output.interval=0.004", "output.rerun=false"], 40),
+    # (the dam break alone is the SIGINT test's: interrupted, resumed and compared in the same way)
     "dam_break_block": (["time.stop=0.08", "output.interval=0.01"], 50),
     "coupled_wall": (["time.stop=0.4", "output.interval=0.05", "output.rerun=false"], 60),
 }
@@ -82,7 +82,7 @@ def start(scene, out, overrides):
 
 
 def test_sigint_checkpoints_closes_and_resumes_to_the_same_run(tmp_path):
-    overrides = ["time.stop=0.3", "output.interval=0.01", "output.rerun=false"]
+    overrides = ["time.stop=0.12", "output.interval=0.01", "output.rerun=false"]  # interrupted at about 0.04 s
     process = start("dam_break", tmp_path / "run", overrides)
     wait_for_frames(tmp_path / "run" / "run.h5", 4, process)
     process.send_signal(signal.SIGINT)

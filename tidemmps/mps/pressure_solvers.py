@@ -169,11 +169,10 @@ class Jacobi(_Solver):
 
 
 def resolve_preconditioner(name: str) -> str:
-    """"auto" → SSOR on the CPU backend (serial sweeps), Jacobi on a GPU; other names unchanged. (The modified
-    diagonal factorisation, "dilu", is faster on large systems but not the default yet: docs/validation/mps.md,
-    "Issue 15, third pass".)"""
+    """"auto" → the modified diagonal incomplete factorisation ("dilu", serial) on the CPU backend, Jacobi on a
+    GPU; other names unchanged (docs/validation/mps.md, "Issue 15, fourth pass")."""
     if name == "auto":
-        return "ssor" if runtime.LIGHT_LOOPS_SERIAL else "jacobi"
+        return "dilu" if runtime.LIGHT_LOOPS_SERIAL else "jacobi"
     return name
 
 
