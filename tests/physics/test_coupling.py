@@ -35,23 +35,24 @@ BANDS = (4.0, 2.0)  # r_elb / l0
 @pytest.fixture(scope="module")
 def submerged():
     """For each band width: the time-mean vertical band forces (paper, consistent) of three fixed blocks over
-    ρ g V, after the water settled."""
+    ρ g V, after the water settled. One run: the blocks are fixed, so the band's width does not touch the water,
+    and each step's band sums are taken over both widths (``FluidBlocks.band_forces``)."""
     from tidemmps.scene.build import build_simulation
 
-    results = {}
-    for band in BANDS:
-        scene = submerged_blocks_scene(band)
-        simulation = build_simulation(scene)
-        paper, consistent = [], []
-        while simulation.time < scene.time.stop - 1e-9:
-            simulation.step()
-            if simulation.time > tol.SETTLING_TIME:
-                forces = simulation.stage("fluid_blocks").band_forces()
+    scene = submerged_blocks_scene(max(BANDS))
+    simulation = build_simulation(scene)
+    coupling = simulation.stage("fluid_blocks")
+    samples = {band: ([], []) for band in BANDS}
+    while simulation.time < scene.time.stop - 1e-9:
+        simulation.step()
+        if simulation.time > tol.SETTLING_TIME:
+            for band, (paper, consistent) in samples.items():
+                forces = coupling.band_forces(None if band == max(BANDS) else band * L0)
                 paper.append(forces["paper"][:, 1])
                 consistent.append(forces["consistent"][:, 1])
-        buoyancy = np.array([scene.physics.density * scene.physics.gravity * w * h for w, h in SIZES])
-        results[band] = (np.mean(paper, axis=0) / buoyancy, np.mean(consistent, axis=0) / buoyancy)
-    return results
+    buoyancy = np.array([scene.physics.density * scene.physics.gravity * w * h for w, h in SIZES])
+    return {band: (np.mean(paper, axis=0) / buoyancy, np.mean(consistent, axis=0) / buoyancy)
+            for band, (paper, consistent) in samples.items()}
 
 
 def test_consistent_mode_gives_the_buoyancy_of_a_fixed_submerged_block(submerged):

@@ -11,9 +11,26 @@ from tidemmps.scene.describe import describe
 
 SCENES = sorted((REPO / "scenes").glob("*.toml"))
 SMOKE_STEPS = 5
+# Scenes that a physics test loads by name and runs unchanged, through the same loader, for longer than this
+# smoke run (each costs 5-13 s of build here): scene -> that test file.
+RUN_IN_FULL = {
+    "block_in_still_water": "tests/physics/test_coupling.py",
+    "blocks_at_rest": "tests/physics/test_resting_blocks.py",
+    "caisson_mound_blocks": "tests/physics/test_flume.py",
+    "coupled_wall": "tests/physics/test_wave_interface.py",
+    "dam_break_block": "tests/physics/test_coupling.py",
+    "soak_mound_blocks": "tests/physics/test_soak.py",
+}
+SMOKED = [p for p in SCENES if p.stem not in RUN_IN_FULL]
 
 
-@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+def test_the_scenes_left_out_here_are_run_by_their_physics_test():
+    for name, test_file in RUN_IN_FULL.items():
+        assert (REPO / "scenes" / f"{name}.toml").is_file(), name
+        assert f'load_named_scene("{name}"' in (REPO / test_file).read_text(encoding="utf-8"), (name, test_file)
+
+
+@pytest.mark.parametrize("path", SMOKED, ids=[p.stem for p in SMOKED])
 def test_scene_runs_a_few_steps(path):
     scene = load_scene(path)
     info = describe(scene)

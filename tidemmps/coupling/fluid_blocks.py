@@ -133,9 +133,23 @@ class FluidBlockCoupling(Stage):
         return {"loads": BlockLoads(_host(force), _host(torque), _host(self.drag_force), _host(self.drag_torque),
                                     reference, band)}
 
-    def band_forces(self) -> dict[str, np.ndarray]:
-        """Both band forces of the last step, [B, 2] [N/m]: ``paper`` and ``consistent``."""
-        return {"paper": _host(self.force_paper), "consistent": _host(self.force_consistent)}
+    def band_forces(self, band_width: float | None = None) -> dict[str, np.ndarray]:
+        """Both band forces of the last step, [B, 2] [N/m]: ``paper`` and ``consistent``. With ``band_width`` [m]
+        (at most the scene's r_elb, which sized the block cells) they are summed over that band instead, from the
+        same water: a diagnostic of the band's width; the loads the DEM holds and the recorded ones stay the
+        scene's."""
+        if band_width is None:
+            return {"paper": _host(self.force_paper), "consistent": _host(self.force_consistent)}
+        s = self.settings
+        if not 0.0 < band_width <= s.band_width:
+            raise ValueError(f"band width {band_width:g} m is not in (0, {s.band_width:g}] m, the scene's r_elb")
+        forces = []
+        for band in (band_width, s.band_width):  # the asked band, then the scene's again
+            _integrate_band_pressure(self.fluid.state, self.blocks.fields, self.block_cells, self, band,
+                                     s.density * s.gravity, s.highlight_block)
+            _sum_face_forces(self.blocks.fields, self, s.density * s.gravity, s.fluid_spacing, 0.5 * band)
+            forces.append({"paper": _host(self.force_paper), "consistent": _host(self.force_consistent)})
+        return forces[0]
 
 
 def _host(field) -> np.ndarray:

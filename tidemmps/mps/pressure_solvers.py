@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import get_args
 
 import numpy as np
 
 from tidemmps import runtime
 from tidemmps.errors import SimulationError
 from tidemmps.mps import krylov as K
+from tidemmps.mps.settings import Preconditioner
 
-PRECONDITIONERS = ("jacobi", "ssor", "dilu")
+PRECONDITIONERS = get_args(Preconditioner)
 SPLIT = ("ssor", "dilu")  # the preconditioners of krylov.cg_split
 F32_RESTARTS = 3  # restarts of an f32 solve whose true (f64) residual missed the tolerance
 
@@ -169,10 +171,11 @@ class Jacobi(_Solver):
 
 
 def resolve_preconditioner(name: str) -> str:
-    """"auto" → the modified diagonal incomplete factorisation ("dilu", serial) on the CPU backend, Jacobi on a
-    GPU; other names unchanged (docs/validation/mps.md, "Issue 15, fourth pass")."""
+    """"auto" → SSOR on the CPU backend (serial sweeps), Jacobi on a GPU; other names unchanged. (The modified
+    diagonal factorisation, "dilu", is faster on large systems but not the default: docs/validation/mps.md,
+    "Issue 15, third pass" and "fourth pass".)"""
     if name == "auto":
-        return "dilu" if runtime.LIGHT_LOOPS_SERIAL else "jacobi"
+        return "ssor" if runtime.LIGHT_LOOPS_SERIAL else "jacobi"
     return name
 
 

@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
+
+# The preconditioners of the CG (``pressure_solvers.ConjugateGradient``), and the scene's choice among them
+# ("auto": the backend's, ``pressure_solvers.resolve_preconditioner``).
+Preconditioner = Literal["jacobi", "ssor", "dilu"]
+PreconditionerChoice = Literal["jacobi", "ssor", "dilu", "auto"]
 
 
 @dataclass(frozen=True)
@@ -34,7 +40,7 @@ class MPSSettings:
     solver_tolerance: float
     solver_max_iterations: int
     jacobi_relaxation: float
-    preconditioner: str      # of the CG: "jacobi", "ssor", "dilu" or "auto" (dilu on CPU, jacobi on GPU)
+    preconditioner: str      # of the CG: "jacobi", "ssor", "dilu" or "auto" (ssor on CPU, jacobi on GPU)
     ssor_relaxation: float
     reorder_interval: int
     courant: float           # max |u| Δt / l0 [-]

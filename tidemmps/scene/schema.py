@@ -18,6 +18,7 @@ from pydantic_core import PydanticUndefined
 
 from tidemmps.contract.tables import Point, SceneModel, SceneValueError, require_above_min
 from tidemmps.geometry.blocks import BlockShape
+from tidemmps.mps.settings import PreconditionerChoice
 from tidemmps.scene import limits
 from tidemmps.scene.base import inline_toml, table_model
 from tidemmps.scene.blocks import Block, BlockPolygon, BlockRectangle, BlockRow, DEMConfig, Support
@@ -142,11 +143,11 @@ class MPSConfig(SceneModel):
     )
     solver_max_iterations: int = Field(5000, ge=1, description="Iteration limit of the pressure solver [-].")
     jacobi_relaxation: float = Field(1.0, gt=0, le=1, description="Damping factor omega of the Jacobi update [-].")
-    preconditioner: Literal["jacobi", "ssor", "dilu", "auto"] = Field(
+    preconditioner: PreconditionerChoice = Field(
         "auto", description="Preconditioner of the CG: 'jacobi' (diagonal), 'ssor' (symmetric SOR, serial: "
         "~3.4x fewer iterations than jacobi at L/80), 'dilu' (modified diagonal incomplete factorisation, serial: "
-        "~1.6x fewer than ssor at L/80, 1.2-1.4x faster steps), 'auto' = dilu on the CPU backend, jacobi on a GPU "
-        "(docs/validation/mps.md).")
+        "~1.6x fewer than ssor at L/80, 1.2-1.4x faster steps; not the default), 'auto' = ssor on the CPU "
+        "backend, jacobi on a GPU (docs/validation/mps.md).")
     ssor_relaxation: float = Field(1.6, gt=0, lt=2, description="Relaxation omega of the SSOR preconditioner [-] "
                                    "(1.5-1.7 took the fewest iterations at L/80).")
     compressibility: float = Field(
