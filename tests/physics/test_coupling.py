@@ -1,7 +1,7 @@
 """Blocks in water and the permeable mound (issue 4), through the scene loader, against analytic results.
 
-Buoyancy of fixed submerged blocks in both coupling modes, floating and sinking blocks, the energy of a floating
-block, seepage through a mound-filled duct against the drag law, a dam break through a permeable layer and a dam
+Buoyancy of fixed submerged blocks in both coupling modes, a floating block (its draft, its contact-free support,
+its energy; the sinking block is in test_resting_blocks.py), seepage through a mound-filled duct against the drag law, a dam break through a permeable layer and a dam
 break pushing a free block.
 """
 
@@ -74,12 +74,6 @@ def test_paper_mode_overestimates_buoyancy_by_the_band_width(submerged):
     assert abs(0.5 * submerged[4.0][0][0] - 1.0) < tol.BUOYANCY_PAPER_REL
 
 
-@pytest.fixture(scope="module")
-def still_water():
-    scene = load_named_scene("block_in_still_water")
-    return scene, *run_in_memory(scene)
-
-
 def water_level_beside(frame, shape_index, recorder, spacing):
     """The p = 0 line next to a block: the highest fluid particle centre within 4 l0 outside either side."""
     spec = recorder.info.blocks[shape_index]
@@ -129,25 +123,12 @@ def rotation(angle):
     return np.array([[c, -s], [s, c]])
 
 
-def test_light_block_floats(still_water):
-    scene, simulation, recorder = still_water
+def test_light_block_floats_carried_by_the_water_alone(still_water_fine):
+    _, _, recorder = still_water_fine
     _, position = recorder.block_series("floating", "position")
     assert np.isfinite(position).all()
     assert abs(position[-1, 1] - 0.30) < 0.5 * 0.04  # at the surface, neither sunk nor thrown out
-    assert recorder.frames[-1].blocks.contact_force[1, 1] == 0.0  # carried by the water alone
-
-
-def test_dense_block_sinks_and_rests_on_the_floor(still_water):
-    _, simulation, recorder = still_water
-    index = [b.name for b in recorder.info.blocks].index("sinker")
-    t, position = recorder.block_series("sinker", "position")
-    spec = recorder.info.blocks[index]
-    last = recorder.frames[-1].blocks
-    lowest = (last.position[index] + spec.particle_offsets @ rotation(last.angle[index]).T)[:, 1].min()
-    assert 0.0 < lowest < 0.5 * L0  # its lowest particles touch the floor (centres d0/2 up, less the overlap)
-    assert last.contact_force[index, 1] > 0.0  # carried by the floor
-    late = t > t[-1] - 0.5
-    assert np.ptp(position[late, 1]) < 0.1 * L0  # and stays down
+    assert recorder.frames[-1].blocks.contact_force[0, 1] == 0.0  # no contact: the water alone carries it
 
 
 def test_floating_block_released_off_equilibrium_never_gains_energy(still_water_fine):

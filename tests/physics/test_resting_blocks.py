@@ -1,5 +1,5 @@
 """Blocks where they touch solids (issue 13), through the scene loader: buoyancy and contact forces of resting
-blocks, a light block rising from the floor, a dense block sinking onto it, and landings that stay within their
+blocks, a light block rising from the floor, a dense block sinking onto it and resting there, and landings that stay within their
 contact overlap at every resolution.
 """
 
@@ -180,7 +180,7 @@ def sinking():
     depth = 0.3
     block = {"kind": "rectangle", "name": "dense", "center": [0.2, depth - 0.02], "width": 0.08, "height": 0.04,
              "release_time": 0.5}
-    scene = tank(0.01, depth, block, 1.6, 10)
+    scene = tank(0.01, depth, block, 2.0, 10)  # touches down ~0.65 s after its release, then 0.85 s at rest
     _, recorder = run_in_memory(scene)
     return scene, recorder
 
@@ -212,6 +212,21 @@ def test_a_dense_block_released_at_the_surface_lands_flat(sinking):
     print(f"dense block: final angle {math.degrees(angle[-1]):.3f} deg, largest on the way "
           f"{math.degrees(np.abs(angle).max()):.2f} deg")
     assert abs(math.degrees(angle[-1])) < tol.LANDED_FLAT_DEG
+
+
+def test_a_dense_block_comes_to_rest_on_the_floor_that_carries_it(sinking):
+    scene, recorder = sinking
+    t, position = recorder.block_series("dense", "position")
+    _, angle = recorder.block_series("dense", "angle")
+    spec = recorder.info.blocks[0]
+    last = recorder.frames[-1].blocks
+    c, s = math.cos(angle[-1]), math.sin(angle[-1])
+    lowest = (last.position[0] + spec.particle_offsets @ np.array([[c, s], [-s, c]]))[:, 1].min()
+    l0 = scene.mps.particle_spacing
+    assert 0.0 < lowest < 0.5 * l0  # its lowest particles touch the floor (centres d0/2 up, less the overlap)
+    assert last.contact_force[0, 1] > 0.0  # carried by the floor
+    late = t > t[-1] - 0.5
+    assert np.ptp(position[late, 1]) < 0.1 * l0  # and stays down
 
 
 @pytest.mark.xfail(strict=True, reason="issue 13, measured: release to touch-down 0.655 s at l0 = 1 cm and 0.675 s at "

@@ -11,10 +11,9 @@ from tidemmps.scene.describe import describe
 
 SCENES = sorted((REPO / "scenes").glob("*.toml"))
 SMOKE_STEPS = 5
-# Scenes that a physics test loads by name and runs unchanged, through the same loader, for longer than this
-# smoke run (each costs 5-13 s of build here): scene -> that test file.
+# Scenes that a physics test loads by name and runs through the same loader for longer than this smoke run, with at
+# most its stop time, output or step changed (each costs 5-13 s of build here): scene -> that test file.
 RUN_IN_FULL = {
-    "block_in_still_water": "tests/physics/test_coupling.py",
     "blocks_at_rest": "tests/physics/test_resting_blocks.py",
     "caisson_mound_blocks": "tests/physics/test_flume.py",
     "coupled_wall": "tests/physics/test_wave_interface.py",
