@@ -1,8 +1,8 @@
 """Blocks in water and the permeable mound (issue 4), through the scene loader, against analytic results.
 
 Buoyancy of fixed submerged blocks in both coupling modes, a floating block (its draft, its contact-free support,
-its energy; the sinking block is in test_resting_blocks.py), seepage through a mound-filled duct against the drag law, a dam break through a permeable layer and a dam
-break pushing a free block.
+its energy; the sinking block is in test_resting_blocks.py), seepage through a mound-filled duct against the drag
+law, a dam break through a permeable layer and a dam break pushing a free block.
 """
 
 import math

@@ -1,6 +1,6 @@
 """Blocks where they touch solids (issue 13), through the scene loader: buoyancy and contact forces of resting
-blocks, a light block rising from the floor, a dense block sinking onto it and resting there, and landings that stay within their
-contact overlap at every resolution.
+blocks, a light block rising from the floor, a dense block sinking onto it and resting there, and landings that
+stay within their contact overlap at every resolution.
 """
 
 import math
