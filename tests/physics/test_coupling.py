@@ -36,7 +36,7 @@ BANDS = (4.0, 2.0)  # r_elb / l0
 def submerged():
     """For each band width: the time-mean vertical band forces (paper, consistent) of three fixed blocks over
     ρ g V, after the water settled. One run: the blocks are fixed, so the band's width does not touch the water,
-    and each step's band sums are taken over both widths (``FluidBlocks.band_forces``)."""
+    and each step's band sums are taken over both widths (``FluidBlockCoupling.band_forces``)."""
     from tidemmps.scene.build import build_simulation
 
     scene = submerged_blocks_scene(max(BANDS))
@@ -132,7 +132,7 @@ def test_light_block_floats_carried_by_the_water_alone(still_water_fine):
 
 
 def test_floating_block_released_off_equilibrium_never_gains_energy(still_water_fine):
-    """The fine tank's floating block, released 1 cm below its floating draft: its mechanical energy (with the
+    """The fine tank's floating block, released with 1 cm under water, half its floating draft: its mechanical energy (with the
     hydrostatic heave stiffness ρ g W) never exceeds the value at release and has decayed 1.2 s later."""
     scene, _, recorder = still_water_fine
     spec = next(b for b in recorder.info.blocks if b.name == "floating")
