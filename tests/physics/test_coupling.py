@@ -5,13 +5,13 @@ its energy; the sinking block is in test_resting_blocks.py), seepage through a m
 law, a dam break through a permeable layer and a dam break pushing a free block.
 """
 
-import math
 
 import numpy as np
 import pytest
 
 from tests import tolerances as tol
 from tests.conftest import build_scene, load_named_scene, run_in_memory
+from tidemmps.geometry.blocks import rotation
 
 pytestmark = pytest.mark.slow  # coupled runs of 0.5-2.5 s of simulated time (about 5 minutes together)
 
@@ -118,11 +118,6 @@ def test_light_block_floats_at_its_equilibrium_draft(still_water_fine):
     assert abs(np.mean(drafts) - expected) < tol.FLOATING_DRAFT_REL * height, (np.mean(drafts), expected)
 
 
-def rotation(angle):
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s], [s, c]])
-
-
 def test_light_block_floats_carried_by_the_water_alone(still_water_fine):
     _, _, recorder = still_water_fine
     _, position = recorder.block_series("floating", "position")
@@ -132,8 +127,9 @@ def test_light_block_floats_carried_by_the_water_alone(still_water_fine):
 
 
 def test_floating_block_released_off_equilibrium_never_gains_energy(still_water_fine):
-    """The fine tank's floating block, released with 1 cm under water, half its floating draft: its mechanical energy (with the
-    hydrostatic heave stiffness ρ g W) never exceeds the value at release and has decayed 1.2 s later."""
+    """The fine tank's floating block, released with 1 cm under water, half its floating draft: its mechanical
+    energy (with the hydrostatic heave stiffness ρ g W) never exceeds the value at release and has decayed 1.2 s
+    later."""
     scene, _, recorder = still_water_fine
     spec = next(b for b in recorder.info.blocks if b.name == "floating")
     t, position = recorder.block_series("floating", "position")

@@ -10,6 +10,7 @@ import pytest
 
 from tests import tolerances as tol
 from tests.conftest import build_scene, load_named_scene, run_in_memory
+from tidemmps.geometry.blocks import rotation
 
 pytestmark = pytest.mark.slow  # coupled runs of 2-3 s of simulated time
 
@@ -217,11 +218,9 @@ def test_a_dense_block_released_at_the_surface_lands_flat(sinking):
 def test_a_dense_block_comes_to_rest_on_the_floor_that_carries_it(sinking):
     scene, recorder = sinking
     t, position = recorder.block_series("dense", "position")
-    _, angle = recorder.block_series("dense", "angle")
     spec = recorder.info.blocks[0]
     last = recorder.frames[-1].blocks
-    c, s = math.cos(angle[-1]), math.sin(angle[-1])
-    lowest = (last.position[0] + spec.particle_offsets @ np.array([[c, s], [-s, c]]))[:, 1].min()
+    lowest = (last.position[0] + spec.particle_offsets @ rotation(last.angle[0]).T)[:, 1].min()
     l0 = scene.mps.particle_spacing
     assert 0.0 < lowest < 0.5 * l0  # its lowest particles touch the floor (centres d0/2 up, less the overlap)
     assert last.contact_force[0, 1] > 0.0  # carried by the floor

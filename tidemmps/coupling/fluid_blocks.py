@@ -112,9 +112,7 @@ class FluidBlockCoupling(Stage):
         """The band pressure at t + Δt on the blocks at t, held by the DEM over its sub-steps."""
         s = self.settings
         self.block_cells.sort(self.blocks.fields.pos, self.block_count)
-        _integrate_band_pressure(self.fluid.state, self.blocks.fields, self.block_cells, self, s.band_width,
-                                 s.density * s.gravity, s.highlight_block)
-        _sum_face_forces(self.blocks.fields, self, s.density * s.gravity, s.fluid_spacing, 0.5 * s.band_width)
+        self._sum_band(s.band_width)
         _hold_fluid_load(self.blocks.fields, self, s.alpha_b, self.paper_mode, int(s.drag_reaction))
 
     def check_health(self) -> Health:
@@ -143,13 +141,18 @@ class FluidBlockCoupling(Stage):
         s = self.settings
         if not 0.0 < band_width <= s.band_width:
             raise ValueError(f"band width {band_width:g} m is not in (0, {s.band_width:g}] m, the scene's r_elb")
-        forces = []
-        for band in (band_width, s.band_width):  # the asked band, then the scene's again
-            _integrate_band_pressure(self.fluid.state, self.blocks.fields, self.block_cells, self, band,
-                                     s.density * s.gravity, s.highlight_block)
-            _sum_face_forces(self.blocks.fields, self, s.density * s.gravity, s.fluid_spacing, 0.5 * band)
-            forces.append({"paper": _host(self.force_paper), "consistent": _host(self.force_consistent)})
-        return forces[0]
+        self._sum_band(band_width)
+        forces = {"paper": _host(self.force_paper), "consistent": _host(self.force_consistent)}
+        self._sum_band(s.band_width)  # the scene's sums again, for the recorders
+        return forces
+
+    def _sum_band(self, band_width: float) -> None:
+        """The band pressure integrals and the face forces of both modes over ``band_width`` [m] (docs/physics.md
+        §7.1), from the water and the block poses as they are."""
+        s = self.settings
+        _integrate_band_pressure(self.fluid.state, self.blocks.fields, self.block_cells, self, band_width,
+                                 s.density * s.gravity, s.highlight_block)
+        _sum_face_forces(self.blocks.fields, self, s.density * s.gravity, s.fluid_spacing, 0.5 * band_width)
 
 
 def _host(field) -> np.ndarray:

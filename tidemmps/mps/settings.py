@@ -9,7 +9,7 @@ from typing import Literal
 # The preconditioners of the CG (``pressure_solvers.ConjugateGradient``), and the scene's choice among them
 # ("auto": the backend's, ``pressure_solvers.resolve_preconditioner``).
 Preconditioner = Literal["jacobi", "ssor", "dilu"]
-PreconditionerChoice = Literal["jacobi", "ssor", "dilu", "auto"]
+PreconditionerChoice = Literal[Preconditioner, "auto"]
 
 
 @dataclass(frozen=True)
