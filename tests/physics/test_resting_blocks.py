@@ -126,13 +126,13 @@ def test_paper_mode_band_force_on_a_resting_block_keeps_its_band_bias(at_rest):
 FINE = 0.005  # [m] l0 = d0: 16 x 8 particles per block (the draft needs it, see FLOATING_DRAFT_REL)
 
 
-def tank(spacing, depth, block, stop, substeps):
+def tank(spacing, depth, block, stop, substeps, width=0.4):
     return build_scene(
-        domain={"x_min": 0.0, "x_max": 0.4, "z_min": 0.0, "z_max": depth + 0.12},
+        domain={"x_min": 0.0, "x_max": width, "z_min": 0.0, "z_max": depth + 0.12},
         time={"stop": stop, "dt": 1e-3}, mps={"particle_spacing": spacing},
         dem={"friction": 0.6, "stiffness": "block", "substeps": substeps},
-        fluid=[{"kind": "box", "x_min": 0.0, "x_max": 0.4, "z_min": 0.0, "z_max": depth}],
-        wall=[{"kind": "polyline", "points": [[0.0, depth + 0.12], [0.0, 0.0], [0.4, 0.0], [0.4, depth + 0.12]]}],
+        fluid=[{"kind": "box", "x_min": 0.0, "x_max": width, "z_min": 0.0, "z_max": depth}],
+        wall=[{"kind": "polyline", "points": [[0.0, depth + 0.12], [0.0, 0.0], [width, 0.0], [width, depth + 0.12]]}],
         block=[block], output={"interval": 0.005})
 
 
@@ -146,9 +146,9 @@ def water_level_beside(frame, spacing, half_width):
 
 @pytest.fixture(scope="module")
 def rising():
-    block = {"kind": "rectangle", "name": "light", "center": [0.2, 0.02], "width": 0.08, "height": 0.04,
+    block = {"kind": "rectangle", "name": "light", "center": [0.12, 0.02], "width": 0.08, "height": 0.04,
              "density": 600.0, "release_time": 0.5}
-    scene = tank(FINE, 0.15, block, 2.5, 16)
+    scene = tank(FINE, 0.15, block, 2.5, 16, width=0.24)  # 8 cm of water on either side, as the floating tank
     _, recorder = run_in_memory(scene)
     return scene, recorder
 

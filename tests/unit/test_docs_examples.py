@@ -60,6 +60,9 @@ PLACEHOLDER = re.compile(r"\.\.\.|…|\||\[-|\[[A-Z]|\b[A-Z]{2,}\b")
 SCENE_IN_ROW = re.compile(r"scenes/([\w-]+)\.toml")
 # inline spans that are complete commands but are not run: the span -> why
 INLINE_NOT_RUN = {
+    "tidemmps run --threads 2":
+        "the README's first command (the default scene, three steps) with the thread count that the resume tests "
+        "pass already",
     "tidemmps bench --suite flume --steps 300 --threads 2":
         "minutes: bench runs the flume 0.6 s past the blocks' release at l0 = 2 and 1 cm before it times its steps "
         "(TIDEMMPS_MAX_STEPS does not shorten it)",

@@ -162,6 +162,30 @@ def test_number_density(particles):
     assert_equal_to_host(particles.scalar(op.number_density), np.bincount(i, weight(r, re), particles.n))
 
 
+def smooth_weight(r, h):
+    q = r / h
+    return np.where((q > 0) & (q < 1), (1.0 - q) ** 4 * (1.0 + 4.0 * q), 0.0)
+
+
+@pytest.mark.parametrize("source_weight", ["ko96", "smooth"])
+def test_source_deviation(particles, source_weight):
+    """ε of the PPE source: the KO96 number density's (n* − n0)/n0, or the smooth weight's sum over re_l against
+    its lattice sum."""
+    s = particles.solver
+    if source_weight == "ko96":
+        re, n0, kernel = s.const_n.re, s.const_n.n0, weight
+    else:
+        re, n0, kernel = s.const_l.re, s.const_l.n0_smooth, smooth_weight
+    i, _, r = particles.pairs(re)
+    expected = np.bincount(i, kernel(r, re), particles.n) / n0 - 1.0
+    s.fields.const[None].source_weight = int(source_weight == "smooth")
+    try:
+        got = particles.scalar(op.source_deviation)
+    finally:
+        s.fields.const[None].source_weight = 0
+    assert_equal_to_host(got, expected)
+
+
 def test_density_rate(particles):
     re = particles.solver.const_n.re
     i, j, r = particles.pairs(re)

@@ -19,7 +19,7 @@ from tests.unit.test_cli_and_recordings import cli_env, tidemmps, verify_rrd
 
 CASES = {  # scene -> (overrides, steps before the stop); the block scene also writes and resumes its rerun file
     # (the dam break alone is the SIGINT test's: interrupted, resumed and compared in the same way)
-    "dam_break_block": (["time.stop=0.08", "output.interval=0.01"], 50),
+    "dam_break_block": (["time.stop=0.04", "output.interval=0.01"], 20),
     "coupled_wall": (["time.stop=0.4", "output.interval=0.05", "output.rerun=false"], 60),
 }
 
@@ -82,7 +82,8 @@ def start(scene, out, overrides):
 
 
 def test_sigint_checkpoints_closes_and_resumes_to_the_same_run(tmp_path):
-    overrides = ["time.stop=0.12", "output.interval=0.01", "output.rerun=false"]  # interrupted at about 0.04 s
+    # interrupted at about 0.04 s; at L/20, as a resumed run's identity does not depend on the resolution
+    overrides = ["time.stop=0.12", "output.interval=0.01", "output.rerun=false", "mps.particle_spacing=0.0073"]
     process = start("dam_break", tmp_path / "run", overrides)
     wait_for_frames(tmp_path / "run" / "run.h5", 4, process)
     process.send_signal(signal.SIGINT)

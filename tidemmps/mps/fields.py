@@ -32,6 +32,8 @@ def _types() -> None:
         gamma_m=float,   # weight of the density deviation in the mixed source [-]
         tau_m=float,     # > 0: that weight is Δt/τ_m (at most 1) [s]
         t_osc=float,     # T [s]: KO96's γ_r = (Δt/T)² when > 0; the damped source's time constant
+        source_weight=ti.i32,  # the density error of the source: 0 KO96 weight, 1 smooth (operators.source_deviation)
+        n0_s=float,      # lattice sum of the smooth weight of radius re_l [-]
         coll_dist=float,  # collision distance [m]
         coll_e=float,    # collision restitution [-]
         clip_negative=ti.i32,

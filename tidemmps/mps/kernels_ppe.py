@@ -15,7 +15,9 @@ critically damped oscillator of time constant T whatever the step;
 or, with the higher-order source (HS, Khayyer & Gotoh 2009) and its error compensation (ECS, Khayyer & Gotoh
 2011; docs/physics.md §2.2, §2.4), right-hand side (ρ/(n0 Δt)) [D*_i + |εᵏ_i| Dᵏ_i + |Dᵏ_i| εᵏ_i], where
 D = Dn/Dt (``operators.density_rate``, at r*, u* or at the start of the step) and εᵏ = (nᵏ − n0)/n0.
-Only the chosen source's terms run.
+Only the chosen source's terms run. In the density, mixed and damped sources (n* − n0)/n0 is the density error ε of
+``operators.source_deviation``: the KO96 weight's by default, or with ``mps.source_weight = "smooth"`` that of the
+bounded Wendland weight over re_l (docs/physics.md §2.9), which reads a disordered arrangement at its area.
 
 Surface neighbours enter with p_j = 0 (their coupling stays on the diagonal); dummy neighbours are dropped.
 Rows of surface and dummy particles are the identity with zero right-hand side, so vectors span all particles.
@@ -34,6 +36,7 @@ from tidemmps.mps.operators import (
     divergence,
     fold_neighbors,
     number_density,
+    source_deviation,
     weight,
 )
 
@@ -117,14 +120,15 @@ def _visit_lower_entry(state: ti.template(), f: ti.template(), c, i, j, m):
 @ti.func
 def source(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, dt):
     """The right-hand side b_i of the chosen source (module docstring)."""
-    deviation = (f.number_density[i] - c.n0_n) / c.n0_n
     b = 0.0
     if c.source == SOURCE_MIXED:
         gamma = c.gamma_m if c.tau_m <= 0.0 else ti.min(1.0, dt / c.tau_m)
-        b = c.rho / dt * (gamma * deviation / dt - (1.0 - gamma) * divergence(state, nb, f, c, i))
+        b = c.rho / dt * (gamma * source_deviation(state, nb, f, c, i) / dt
+                          - (1.0 - gamma) * divergence(state, nb, f, c, i))
     elif c.source == SOURCE_DAMPED:
         q = ti.exp(-dt / c.t_osc)
-        b = c.rho / dt * ((1.0 - q) ** 2 * deviation / dt - 2.0 * q * (1.0 - q) * divergence(state, nb, f, c, i))
+        b = c.rho / dt * ((1.0 - q) ** 2 * source_deviation(state, nb, f, c, i) / dt
+                          - 2.0 * q * (1.0 - q) * divergence(state, nb, f, c, i))
     elif c.source == SOURCE_HS_ECS:
         error = (f.number_density_start[i] - c.n0_n) / c.n0_n
         rate = f.density_rate_start[i]
@@ -132,7 +136,7 @@ def source(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, dt):
         b = c.rho / (c.n0_n * dt) * (density_rate(state, nb, f, c, i) + compensation)
     else:
         gamma_r = c.gamma_r if c.t_osc <= 0.0 else ti.min(1.0, (dt / c.t_osc) ** 2)
-        b = gamma_r * c.rho / (dt * dt) * deviation
+        b = gamma_r * c.rho / (dt * dt) * source_deviation(state, nb, f, c, i)
     return b
 
 

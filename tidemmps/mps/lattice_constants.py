@@ -21,6 +21,13 @@ def weight(r: np.ndarray, re: float) -> np.ndarray:
     return out
 
 
+def smooth_weight(r: np.ndarray, h: float) -> np.ndarray:
+    """The smooth weight of ``mps.source_weight = "smooth"``: (1 − r/h)⁴ (1 + 4 r/h) inside h, 0 outside and at r = 0
+    (``operators.smooth_weight``)."""
+    q = np.asarray(r, dtype=float) / h
+    return np.where((q > 0.0) & (q < 1.0), (1.0 - q) ** 4 * (1.0 + 4.0 * q), 0.0)
+
+
 @dataclass(frozen=True)
 class LatticeConstants:
     """n0 [-] and λ [m²] for one effective radius ``re`` [m] on a lattice of spacing ``l0`` [m]."""
@@ -29,6 +36,7 @@ class LatticeConstants:
     n0: float
     lam: float
     neighbours: int
+    n0_smooth: float  # the lattice sum of ``smooth_weight`` of the same radius [-]
 
 
 def lattice_constants(radius: float, l0: float) -> LatticeConstants:
@@ -40,4 +48,5 @@ def lattice_constants(radius: float, l0: float) -> LatticeConstants:
     w = weight(r, re)
     n0 = float(w.sum())
     lam = float((r**2 * w).sum() / n0)
-    return LatticeConstants(re=re, n0=n0, lam=lam, neighbours=int(np.count_nonzero(w)))
+    return LatticeConstants(re=re, n0=n0, lam=lam, neighbours=int(np.count_nonzero(w)),
+                            n0_smooth=float(smooth_weight(r, re).sum()))

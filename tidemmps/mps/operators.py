@@ -35,6 +35,18 @@ def weight(r, re):
 
 
 @ti.func
+def smooth_weight(r, h):
+    """w_s(r) = (1 − r/h)⁴ (1 + 4 r/h) for 0 < r < h, else 0: the 2-D Wendland (1995) C2 function without its
+    normalisation (it cancels in n_s/n0_s); bounded at r = 0, so a disordered arrangement reads nearly the number
+    density of its area (``source_number_density``)."""
+    w = 0.0
+    if 0.0 < r < h:
+        q = r / h
+        w = (1.0 - q) ** 4 * (1.0 + 4.0 * q)
+    return w
+
+
+@ti.func
 def fold_neighbors(nb: ti.template(), i, visit: ti.template(), state: ti.template(), f: ti.template(), c, acc):
     """acc ← visit(state, f, c, i, j, acc) for every j in the neighbour list of i, in list order."""
     for k in range(nb.neighbor_count[i]):
@@ -52,6 +64,23 @@ def _visit_number_density(state: ti.template(), f: ti.template(), c, i, j, acc):
 def number_density(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """n_i = Σ_j w(r_ij, re_n) over all neighbours (wall and dummy included)."""
     return fold_neighbors(nb, i, _visit_number_density, state, f, c, 0.0)
+
+
+@ti.func
+def _visit_smooth_number_density(state: ti.template(), f: ti.template(), c, i, j, acc):
+    return acc + smooth_weight((state.x[j] - state.x[i]).norm(), c.re_l)
+
+
+@ti.func
+def source_deviation(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """The density error ε_i of the PPE source: (n*_i − n0)/n0 with the KO96 weight (``c.source_weight`` 0), or
+    (n_s,i − n0_s)/n0_s with the smooth weight of radius re_l (1; n0_s its sum on the initial lattice,
+    docs/physics.md §2.9). The singular weight reads a disordered arrangement as compressed (a neighbour at 0.87 l0
+    weighs 1.41 against 1.10 at l0), so the PPE expands it until n* = n0; the smooth one reads its area."""
+    deviation = (f.number_density[i] - c.n0_n) / c.n0_n
+    if c.source_weight == 1:
+        deviation = fold_neighbors(nb, i, _visit_smooth_number_density, state, f, c, 0.0) / c.n0_s - 1.0
+    return deviation
 
 
 @ti.func

@@ -31,6 +31,7 @@ class MPSSettings:
     density_weight: float    # γ of the mixed source
     density_relaxation_time: float  # τ: γ = Δt/τ when > 0 [s]
     density_oscillation_time: float  # T: γ_r = (Δt/T)² when > 0 [s]
+    source_weight: str       # the weight of the source's density error: "ko96" (re_n) or "smooth" (re_l)
     gradient: str            # "ko96" or "cmps"
     gradient_correction: bool
     collision_distance: float

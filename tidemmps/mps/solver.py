@@ -101,6 +101,7 @@ class MPSSolver(Stage):
         c[None].alpha_c, c[None].gamma_r = s.compressibility, s.source_relaxation
         c[None].source, c[None].gamma_m = P.SOURCES[s.source], s.density_weight
         c[None].tau_m, c[None].t_osc = s.density_relaxation_time, s.density_oscillation_time
+        c[None].source_weight, c[None].n0_s = int(s.source_weight == "smooth"), cl.n0_smooth
         c[None].coll_dist = s.collision_distance * s.particle_spacing
         c[None].coll_e = s.collision_restitution
         c[None].clip_negative = int(s.clip_negative_pressure)

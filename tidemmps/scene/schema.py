@@ -174,6 +174,10 @@ class MPSConfig(SceneModel):
         "every step (at most 1), so that the density error rings at the angular frequency 1/T whatever the step; "
         "0: the fixed source_relaxation (docs/physics.md §1.4). With source = 'damped' (required > 0): the time "
         "constant of the critically damped density relaxation (§2.8).")
+    source_weight: Literal["ko96", "smooth"] = Field(
+        "ko96", description="Weight of the number density in the density error of the 'density', 'mixed' and "
+        "'damped' sources: 'ko96' (r_e/r - 1 of radius_density, KO96) or 'smooth' (the Wendland C2 function of "
+        "radius_laplacian, which reads a disordered arrangement at nearly its true area; docs/physics.md §2.9).")
     gradient: Literal["ko96", "cmps"] = Field(
         "ko96", description="Pressure gradient: 'ko96' (KO98 p-hat form) or 'cmps' (Khayyer & Gotoh 2008; see docs/validation/mps.md)."
     )
