@@ -86,18 +86,21 @@ def water_level_beside(frame, shape_index, recorder, spacing):
 
 
 FINE = 0.005  # [m] the draft test's spacing: 16 x 8 particles per block (see FLOATING_DRAFT_REL)
+FINE_DEPTH = 0.15  # [m] of water in the draft test's tank
 
 
 @pytest.fixture(scope="module")
 def still_water_fine():
     """The floating block of the same scene alone at l0 = d0 = 5 mm, in a tank cut to 0.24 m (8 cm of water on
-    either side of it), 1.5 s after its release (the draft is the mean of the last 0.5 s)."""
-    width = 0.24
-    floating = ('block=[{kind="rectangle", name="floating", center=[0.12, 0.31], width=0.08, height=0.04, '
-                'density=500.0, release_time=0.5}]')
+    either side of it) and FINE_DEPTH of water (half the scene's: the floating block feels only the top of it),
+    1.5 s after its release (the draft is the mean of the last 0.5 s)."""
+    width, top = 0.24, FINE_DEPTH + 0.15
+    floating = (f'block=[{{kind="rectangle", name="floating", center=[0.12, {FINE_DEPTH + 0.01}], width=0.08, '
+                'height=0.04, density=500.0, release_time=0.5}]')
     scene = load_named_scene("block_in_still_water", [
-        f"mps.particle_spacing={FINE}", "time.stop=2.0", f"domain.x_max={width}", f"fluid[0].x_max={width}",
-        f"wall[0].points=[[0.0, 0.45], [0.0, 0.0], [{width}, 0.0], [{width}, 0.45]]", floating,
+        f"mps.particle_spacing={FINE}", "time.stop=2.0", f"domain.x_max={width}", f"domain.z_max={top}",
+        f"fluid[0].x_max={width}", f"fluid[0].z_max={FINE_DEPTH}",
+        f"wall[0].points=[[0.0, {top}], [0.0, 0.0], [{width}, 0.0], [{width}, {top}]]", floating,
         "coupling.highlight_block=floating", "probe=[]"])
     return scene, *run_in_memory(scene)
 
@@ -122,7 +125,7 @@ def test_light_block_floats_carried_by_the_water_alone(still_water_fine):
     _, _, recorder = still_water_fine
     _, position = recorder.block_series("floating", "position")
     assert np.isfinite(position).all()
-    assert abs(position[-1, 1] - 0.30) < 0.5 * 0.04  # at the surface, neither sunk nor thrown out
+    assert abs(position[-1, 1] - FINE_DEPTH) < 0.5 * 0.04  # at the surface, neither sunk nor thrown out
     assert recorder.frames[-1].blocks.contact_force[0, 1] == 0.0  # no contact: the water alone carries it
 
 

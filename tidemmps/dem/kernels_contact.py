@@ -170,34 +170,60 @@ def integrate_block(f, c, b: ti.i32, dt: float):
     f.angle[b] += dt * f.omega[b]
 
 
-@ti.kernel
-def substep(f: ti.template(), serial: ti.template(), cur: ti.i32, dt: float):
-    """One DEM sub-step: contact forces from history set ``cur`` (new history into ``1 - cur``), then
-    V += Δt F/M, ω += Δt N/I, r_G += Δt V, θ += Δt ω for movable blocks, then particles rebuilt from the poses.
+@ti.func
+def _clear_block_sums(f, b: ti.i32):
+    f.force_contact[b] = ti.Vector([0.0, 0.0])
+    f.torque_contact[b] = 0.0
+    f.block_contacts[b] = 0
 
-    ``serial``: run the particle loops on one thread (cheaper than a parallel launch for a few thousand particles).
-    """
+
+@ti.func
+def _resolve_contacts_of(f, c, cur: ti.i32, k: ti.i32, dt: float):
+    """Every contact of block particle k from history set ``cur``; its new history into ``1 - cur``."""
+    slot = particle_contacts(f, c, cur, k, dt, 0)
+    slot = wall_contacts(f, c, cur, k, dt, slot)
+    for h in range(HISTORY_SLOTS):
+        if h >= slot:
+            f.partner[1 - cur, k, h] = -1
+    f.contact_count[k] = ti.min(slot, HISTORY_SLOTS)
+
+
+@ti.kernel
+def substep(f: ti.template(), cur: ti.i32, dt: float):
+    """One DEM sub-step with parallel particle loops: contact forces from history set ``cur`` (new history into
+    ``1 - cur``), then V += Δt F/M, ω += Δt N/I, r_G += Δt V, θ += Δt ω for movable blocks, then particles rebuilt
+    from the poses."""
     c = f.const[None]
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(f.block_count):
-        f.force_contact[b] = ti.Vector([0.0, 0.0])
-        f.torque_contact[b] = 0.0
-        f.block_contacts[b] = 0
-    ti.loop_config(serialize=serial)
+        _clear_block_sums(f, b)
     for k in range(f.particle_count):
-        slot = particle_contacts(f, c, cur, k, dt, 0)
-        slot = wall_contacts(f, c, cur, k, dt, slot)
-        for h in range(HISTORY_SLOTS):
-            if h >= slot:
-                f.partner[1 - cur, k, h] = -1
-        f.contact_count[k] = ti.min(slot, HISTORY_SLOTS)
+        _resolve_contacts_of(f, c, cur, k, dt)
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(f.block_count):
         if f.movable[b]:
             integrate_block(f, c, b, dt)
-    ti.loop_config(serialize=serial)
     for k in range(f.particle_count):
         place_particle(f, k)
+
+
+@ti.kernel
+def serial_substeps(f: ti.template(), cur: ti.i32, dt: float, count: ti.i32):
+    """``count`` sub-steps of ``substep`` on one thread in one launch, the history sets alternating from ``cur``:
+    below SERIAL_PARTICLE_LIMIT particles, one launch instead of one per sub-step (docs/validation/dem.md)."""
+    c = f.const[None]
+    ti.loop_config(serialize=True)
+    for n in range(count):
+        current = (cur + n) % 2
+        for b in range(f.block_count):
+            _clear_block_sums(f, b)
+        for k in range(f.particle_count):
+            _resolve_contacts_of(f, c, current, k, dt)
+        for b in range(f.block_count):
+            if f.movable[b]:
+                integrate_block(f, c, b, dt)
+        for k in range(f.particle_count):
+            place_particle(f, k)
 
 
 @ti.func

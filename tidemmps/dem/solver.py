@@ -161,10 +161,14 @@ class DEMSolver(Stage):
         self._ensure_candidates(dt)
         K.reset_max_overlap(f)
         self._dt = dt
-        h = dt / self.settings.substeps
-        for _ in range(self.settings.substeps):
-            K.substep(f, self.serial, self.cur, h)
-            self.cur = 1 - self.cur
+        h, n = dt / self.settings.substeps, self.settings.substeps
+        if self.serial:  # one launch for all the sub-steps
+            K.serial_substeps(f, self.cur, h, n)
+            self.cur = (self.cur + n) % 2
+        else:
+            for _ in range(n):
+                K.substep(f, self.cur, h)
+                self.cur = 1 - self.cur
         self.steps += 1
         self._report = self._read_state()
 
