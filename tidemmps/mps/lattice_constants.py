@@ -2,7 +2,8 @@
 
 Koshizuka & Oka (1996): ``w(r) = r_e/r − 1`` for ``0 < r < r_e``;
 ``n0 = Σ_{j≠i} w(r_ij)``, ``λ = Σ r_ij² w(r_ij) / Σ w(r_ij)`` for an interior particle of the initial lattice
-(docs/physics.md §1.1 — the lattice values, not the continuous ``r_e²/6``).
+(docs/physics.md §1.1 — the lattice values, not the continuous ``r_e²/6``); ``n0_s``, the lattice sum of the smooth
+weight of ``mps.source_weight = "smooth"`` (§2.9).
 """
 
 from __future__ import annotations

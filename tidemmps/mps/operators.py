@@ -38,7 +38,7 @@ def weight(r, re):
 def smooth_weight(r, h):
     """w_s(r) = (1 − r/h)⁴ (1 + 4 r/h) for 0 < r < h, else 0: the 2-D Wendland (1995) C2 function without its
     normalisation (it cancels in n_s/n0_s); bounded at r = 0, so a disordered arrangement reads nearly the number
-    density of its area (``source_number_density``)."""
+    density of its area (``source_deviation``)."""
     w = 0.0
     if 0.0 < r < h:
         q = r / h
