@@ -12,6 +12,9 @@ NEIGHBOR_RADIUS_TIE_REL = 1e-12  # a pair this close to the list radius may fall
 
 # --- published reference values -------------------------------------------------------------------------
 PHYSICS_TABLE_ABS = 1e-4  # docs/physics.md §1.1 prints n0, λ/l0² and 2d/(λ n0) l0² to four decimals
+# the smooth weight's lattice sum (with its own w_s(0)) against its plane integral π h²/7 per l0²: a lattice of a
+# finite spacing differs from the continuum by its discretisation (measured 0.5 % at h = 3.1 l0, 0.1 % at 4.0 l0)
+SMOOTH_LATTICE_INTEGRAL_REL = 0.01
 
 # --- pressure solvers -----------------------------------------------------------------------------------
 CG_TOLERANCE = 1e-12  # issue 2: in-kernel CG driven to a residual this small ...

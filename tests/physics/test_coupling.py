@@ -5,7 +5,6 @@ its energy; the sinking block is in test_resting_blocks.py), seepage through a m
 law, a dam break through a permeable layer and a dam break pushing a free block.
 """
 
-
 import numpy as np
 import pytest
 

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 from conftest import build_scene, load_named_scene
 from scipy.spatial import cKDTree
-from tolerances import HOST_KERNEL_REL, LATTICE_EXACT_REL, PHYSICS_TABLE_ABS, STORED_WEIGHT_REL
+from tolerances import (
+    HOST_KERNEL_REL,
+    LATTICE_EXACT_REL,
+    PHYSICS_TABLE_ABS,
+    SMOOTH_LATTICE_INTEGRAL_REL,
+    STORED_WEIGHT_REL,
+)
 
 from tidemmps.contract.kinds import DUMMY, FLUID
 from tidemmps.mps import kernels_explicit as E
@@ -43,11 +49,12 @@ def test_lattice_constants_match_the_physics_table(radius, neighbours, n0, lam_o
 @pytest.mark.parametrize("radius", [3.1, 4.0])
 def test_the_smooth_lattice_sum_is_the_area_integral_of_its_weight(radius):
     """The lattice sum n0_s of the smooth source weight (mps.source_weight = "smooth"), with the particle's own
-    w_s(0) = 1, is the plane integral ∫ (1 − r/h)⁴ (1 + 4r/h) dA = π h²/7 per l0² to 1 % (measured 0.5 % at 3.1,
-    0.1 % at 4.0): a lattice of any spacing reads the density of its area."""
+    w_s(0) = 1, is the plane integral ∫ (1 − r/h)⁴ (1 + 4r/h) dA = π h²/7 per l0²: a lattice of any spacing reads
+    the density of its area."""
     l0 = 0.01
     c = lattice_constants(radius, l0)
-    assert (c.n0_smooth + 1.0) * l0**2 == pytest.approx(math.pi * (radius * l0) ** 2 / 7.0, rel=0.01)
+    assert (c.n0_smooth + 1.0) * l0**2 == pytest.approx(math.pi * (radius * l0) ** 2 / 7.0,
+                                                        rel=SMOOTH_LATTICE_INTEGRAL_REL)
 
 
 # --- scenes ------------------------------------------------------------------------------------------------

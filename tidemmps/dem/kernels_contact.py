@@ -171,34 +171,22 @@ def integrate_block(f, c, b: ti.i32, dt: float):
 
 
 @ti.func
-def _clear_block_sums(f, b: ti.i32):
-    f.force_contact[b] = ti.Vector([0.0, 0.0])
-    f.torque_contact[b] = 0.0
-    f.block_contacts[b] = 0
-
-
-@ti.func
-def _resolve_contacts_of(f, c, cur: ti.i32, k: ti.i32, dt: float):
-    """Every contact of block particle k from history set ``cur``; its new history into ``1 - cur``."""
-    slot = particle_contacts(f, c, cur, k, dt, 0)
-    slot = wall_contacts(f, c, cur, k, dt, slot)
-    for h in range(HISTORY_SLOTS):
-        if h >= slot:
-            f.partner[1 - cur, k, h] = -1
-    f.contact_count[k] = ti.min(slot, HISTORY_SLOTS)
-
-
-@ti.kernel
-def substep(f: ti.template(), cur: ti.i32, dt: float):
-    """One DEM sub-step with parallel particle loops: contact forces from history set ``cur`` (new history into
-    ``1 - cur``), then V += Δt F/M, ω += Δt N/I, r_G += Δt V, θ += Δt ω for movable blocks, then particles rebuilt
-    from the poses."""
-    c = f.const[None]
+def _substep(f, c, cur: ti.i32, dt: float):
+    """One DEM sub-step: contact forces from history set ``cur`` (new history into ``1 - cur``), then
+    V += Δt F/M, ω += Δt N/I, r_G += Δt V, θ += Δt ω for movable blocks, then particles rebuilt from the poses.
+    At a kernel's top level its particle loops run in parallel; inside a serial loop, on its thread."""
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(f.block_count):
-        _clear_block_sums(f, b)
+        f.force_contact[b] = ti.Vector([0.0, 0.0])
+        f.torque_contact[b] = 0.0
+        f.block_contacts[b] = 0
     for k in range(f.particle_count):
-        _resolve_contacts_of(f, c, cur, k, dt)
+        slot = particle_contacts(f, c, cur, k, dt, 0)
+        slot = wall_contacts(f, c, cur, k, dt, slot)
+        for h in range(HISTORY_SLOTS):
+            if h >= slot:
+                f.partner[1 - cur, k, h] = -1
+        f.contact_count[k] = ti.min(slot, HISTORY_SLOTS)
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(f.block_count):
         if f.movable[b]:
@@ -208,22 +196,19 @@ def substep(f: ti.template(), cur: ti.i32, dt: float):
 
 
 @ti.kernel
+def substep(f: ti.template(), cur: ti.i32, dt: float):
+    """One sub-step (``_substep``) with parallel particle loops."""
+    _substep(f, f.const[None], cur, dt)
+
+
+@ti.kernel
 def serial_substeps(f: ti.template(), cur: ti.i32, dt: float, count: ti.i32):
-    """``count`` sub-steps of ``substep`` on one thread in one launch, the history sets alternating from ``cur``:
-    below SERIAL_PARTICLE_LIMIT particles, one launch instead of one per sub-step (docs/validation/dem.md)."""
+    """``count`` sub-steps on one thread in one launch, the history sets alternating from ``cur``: below
+    SERIAL_PARTICLE_LIMIT particles, one launch instead of one per sub-step (docs/validation/dem.md)."""
     c = f.const[None]
     ti.loop_config(serialize=True)
     for n in range(count):
-        current = (cur + n) % 2
-        for b in range(f.block_count):
-            _clear_block_sums(f, b)
-        for k in range(f.particle_count):
-            _resolve_contacts_of(f, c, current, k, dt)
-        for b in range(f.block_count):
-            if f.movable[b]:
-                integrate_block(f, c, b, dt)
-        for k in range(f.particle_count):
-            place_particle(f, k)
+        _substep(f, c, (cur + n) % 2, dt)
 
 
 @ti.func

@@ -161,7 +161,8 @@ class DEMSolver(Stage):
         self._ensure_candidates(dt)
         K.reset_max_overlap(f)
         self._dt = dt
-        h, n = dt / self.settings.substeps, self.settings.substeps
+        n = self.settings.substeps
+        h = dt / n
         if self.serial:  # one launch for all the sub-steps
             K.serial_substeps(f, self.cur, h, n)
             self.cur = (self.cur + n) % 2

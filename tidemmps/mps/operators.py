@@ -77,9 +77,11 @@ def source_deviation(state: ti.template(), nb: ti.template(), f: ti.template(), 
     (n_s,i − n0_s)/n0_s with the smooth weight of radius re_l (1; n0_s its sum on the initial lattice,
     docs/physics.md §2.9). The singular weight reads a disordered arrangement as compressed (a neighbour at 0.87 l0
     weighs 1.41 against 1.10 at l0), so the PPE expands it until n* = n0; the smooth one reads its area."""
-    deviation = (f.number_density[i] - c.n0_n) / c.n0_n
+    deviation = 0.0
     if c.source_weight == 1:
         deviation = fold_neighbors(nb, i, _visit_smooth_number_density, state, f, c, 0.0) / c.n0_s - 1.0
+    else:
+        deviation = (f.number_density[i] - c.n0_n) / c.n0_n
     return deviation
 
 
