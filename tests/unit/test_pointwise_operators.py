@@ -6,6 +6,7 @@ particle jittered by up to ±0.1 l0 and the neighbour lists rebuilt; a collision
 collision operator act on real pairs.
 """
 
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -167,23 +168,63 @@ def smooth_weight(r, h):
     return np.where((q > 0) & (q < 1), (1.0 - q) ** 4 * (1.0 + 4.0 * q), 0.0)
 
 
+def host_densities(particles):
+    """(n*/n0 with the KO96 weight of re_n, n_s/n0_s with the smooth weight of re_l) of every particle."""
+    s = particles.solver
+    i, _, r = particles.pairs(s.const_n.re)
+    singular = np.bincount(i, weight(r, s.const_n.re), particles.n) / s.const_n.n0
+    i, _, r = particles.pairs(s.const_l.re)
+    smooth = np.bincount(i, smooth_weight(r, s.const_l.re), particles.n) / s.const_l.n0_smooth
+    return singular, smooth
+
+
+@contextmanager
+def smooth_source_weight(solver):
+    solver.fields.const[None].source_weight = 1
+    try:
+        yield
+    finally:
+        solver.fields.const[None].source_weight = 0
+
+
 @pytest.mark.parametrize("source_weight", ["ko96", "smooth"])
 def test_source_deviation(particles, source_weight):
     """ε of the PPE source: the KO96 number density's (n* − n0)/n0, or the smooth weight's sum over re_l against
-    its lattice sum."""
-    s = particles.solver
+    its lattice sum where that support is full (n_s ≥ β n0_s), the KO96 error where the free surface cuts it."""
+    singular, smooth = host_densities(particles)
     if source_weight == "ko96":
-        re, n0, kernel = s.const_n.re, s.const_n.n0, weight
-    else:
-        re, n0, kernel = s.const_l.re, s.const_l.n0_smooth, smooth_weight
-    i, _, r = particles.pairs(re)
-    expected = np.bincount(i, kernel(r, re), particles.n) / n0 - 1.0
-    s.fields.const[None].source_weight = int(source_weight == "smooth")
-    try:
+        expected = singular - 1.0
         got = particles.scalar(op.source_deviation)
-    finally:
-        s.fields.const[None].source_weight = 0
+    else:
+        cut = smooth < particles.solver.settings.surface_threshold
+        fluid = particles.kind == FLUID
+        assert np.any(cut & fluid) and np.any(~cut & fluid)  # both branches are taken
+        expected = np.where(cut, singular, smooth) - 1.0
+        with smooth_source_weight(particles.solver):
+            got = particles.scalar(op.source_deviation)
     assert_equal_to_host(got, expected)
+
+
+@pytest.mark.parametrize("source_weight", ["ko96", "smooth"])
+def test_surface_flags(particles, source_weight):
+    """A particle is on the free surface when n* < β n0 (KO96); with the smooth source weight also n_s < β n0_s,
+    which keeps the jittered bulk's particles whose n* alone dips below β n0 off the surface."""
+    s = particles.solver
+    beta = s.settings.surface_threshold
+    singular, smooth = host_densities(particles)
+    solid = particles.kind != DUMMY
+    expected = singular < beta
+    if source_weight == "smooth":
+        assert np.any(expected & (smooth >= beta) & solid)  # the guard has particles to keep off
+        expected &= smooth < beta
+        with smooth_source_weight(s):
+            compute_number_density(s.state, s.neighbors, s.fields)
+            flag = s.fields.flag.to_numpy()
+        compute_number_density(s.state, s.neighbors, s.fields)  # the fixture's KO96 flags back
+    else:
+        flag = s.fields.flag.to_numpy()
+    np.testing.assert_array_equal(flag[solid] == op.SURFACE, expected[solid])
+    assert np.all(flag[~solid] == op.EXCLUDED)
 
 
 def test_density_rate(particles):

@@ -36,6 +36,7 @@ from tidemmps.mps.operators import (
     divergence,
     fold_neighbors,
     number_density,
+    on_free_surface,
     source_deviation,
     weight,
 )
@@ -46,14 +47,15 @@ SOURCES = {"density": SOURCE_DENSITY, "mixed": SOURCE_MIXED, "hs_ecs": SOURCE_HS
 
 @ti.kernel
 def compute_number_density(state: ti.template(), nb: ti.template(), f: ti.template()):
-    """n*_i = Σ_j w(r_ij, re_n) over all neighbours; flag surface if n*_i < β n0 (KO96)."""
+    """n*_i = Σ_j w(r_ij, re_n) over all neighbours; the surface flags (``operators.on_free_surface``: n*_i < β n0,
+    KO96, and with the smooth source weight also n_s,i < β n0_s)."""
     c = f.const[None]
     for i in range(state.active[None]):
         n = number_density(state, nb, f, c, i)
         f.number_density[i] = n
         if state.kind[i] == DUMMY:
             f.flag[i] = EXCLUDED
-        elif n < c.beta * c.n0_n:
+        elif on_free_surface(state, nb, f, c, i, n):
             f.flag[i] = SURFACE
         else:
             f.flag[i] = UNKNOWN

@@ -72,16 +72,39 @@ def _visit_smooth_number_density(state: ti.template(), f: ti.template(), c, i, j
 
 
 @ti.func
+def smooth_density(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """n_s,i = Σ_j w_s(r_ij, re_l) over all neighbours (wall and dummy included), the smooth weight's number density."""
+    return fold_neighbors(nb, i, _visit_smooth_number_density, state, f, c, 0.0)
+
+
+@ti.func
+def on_free_surface(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, n):
+    """Whether particle i, of KO96 number density n = n*_i, is on the free surface: n < β n0 (KO96); with the smooth
+    weight (``c.source_weight`` 1) also n_s,i < β n0_s, its smooth support cut by the surface (docs/physics.md
+    §2.9). The smooth source does not hold the singular n at n0 in the bulk, where it then falls below β n0 on
+    ~2 particles in 10⁴ per step; flagged, such a particle is a p = 0 point inside the water and the column's
+    pressure drops around it. In the still tank the bulk's n_s stays within 1 % of n0_s; 99 % of the surface
+    particles' lie below 0.94 n0_s."""
+    surface = n < c.beta * c.n0_n
+    if surface and c.source_weight == 1:
+        surface = smooth_density(state, nb, f, c, i) < c.beta * c.n0_s
+    return surface
+
+
+@ti.func
 def source_deviation(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
-    """The density error ε_i of the PPE source: (n*_i − n0)/n0 with the KO96 weight (``c.source_weight`` 0), or
-    (n_s,i − n0_s)/n0_s with the smooth weight of radius re_l (1; n0_s its sum on the initial lattice,
-    docs/physics.md §2.9). The singular weight reads a disordered arrangement as compressed (a neighbour at 0.87 l0
-    weighs 1.41 against 1.10 at l0), so the PPE expands it until n* = n0; the smooth one reads its area."""
-    deviation = 0.0
+    """The density error ε_i of the PPE source: (n*_i − n0)/n0 with the KO96 weight (``c.source_weight`` 0); with
+    the smooth weight of radius re_l (1), (n_s,i − n0_s)/n0_s where its support is full (n_s,i ≥ β n0_s; n0_s its
+    sum on the initial lattice) and the KO96 error nearer the free surface (docs/physics.md §2.9). The singular
+    weight reads a disordered arrangement as compressed (a neighbour at 0.87 l0 weighs 1.41 against 1.10 at l0),
+    so the PPE expands it until n* = n0; the smooth one reads its area. Cut by the surface, the smooth support
+    would read the top rows as expanded (the second row of a lattice by 3.2 %, against 0.8 % for the KO96 weight of
+    re_n), and the PPE would pull them down."""
+    deviation = (f.number_density[i] - c.n0_n) / c.n0_n
     if c.source_weight == 1:
-        deviation = fold_neighbors(nb, i, _visit_smooth_number_density, state, f, c, 0.0) / c.n0_s - 1.0
-    else:
-        deviation = (f.number_density[i] - c.n0_n) / c.n0_n
+        n_s = smooth_density(state, nb, f, c, i)
+        if n_s >= c.beta * c.n0_s:
+            deviation = n_s / c.n0_s - 1.0
     return deviation
 
 
