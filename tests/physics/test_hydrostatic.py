@@ -84,10 +84,12 @@ def test_hs_ecs_source_holds_the_still_water_level(scene_path):
 
 
 def _bottom_noise(scene, rec):
-    """The temporal standard deviation of the bottom probe's pressure after settling, over ρ g d (the
+    """The temporal standard deviation of the bottom probe's pressure after settling, over ρ g depth (the
     still_pressure_noise metric of `tidemmps sweep`)."""
     _, p = _after_settling(rec, "p_bottom")
-    return p.std() / (scene.physics.density * scene.physics.gravity * scene.fluid[0].z_max)
+    probe = next(p for p in scene.probe if p.name == "p_bottom")
+    depth = scene.fluid[0].z_max - 0.5 * scene.mps.particle_spacing - probe.z
+    return p.std() / (scene.physics.density * scene.physics.gravity * depth)
 
 
 def test_damped_source_with_the_smooth_weight_is_hydrostatic_level_and_quieter_than_ko96(scene_path, tank):
@@ -95,7 +97,7 @@ def test_damped_source_with_the_smooth_weight_is_hydrostatic_level_and_quieter_t
     mps.source_weight = "smooth", docs/physics.md §2.8-2.9) at the shipped tank's Δt: issue 15's still-tank
     criteria, the mean pressures within 1 % of ρ g depth and the level within 0.25 l0, and a bottom pressure
     quieter than the KO96 source's at equal settings (the module's tank). Measured here: 1.000 and 1.000 ρ g depth,
-    -0.01 l0, a noise of 0.0077 against KO96's 0.0216, 2.8 times (issue 15 asks 3; 24-268 times at the smaller steps
+    -0.01 l0, a noise of 0.0089 against KO96's 0.0250, 2.8 times (issue 15 asks 3; 24-268 times at the smaller steps
     and at 2.5 mm, docs/validation/mps.md, seventh pass). Without its two rules near the free surface the noise
     was 9 times KO96's.
     """
