@@ -99,7 +99,7 @@ def source_deviation(state: ti.template(), nb: ti.template(), f: ti.template(), 
     weight reads a disordered arrangement as compressed (a neighbour at 0.87 l0 weighs 1.41 against 1.10 at l0),
     so the PPE expands it until n* = n0; the smooth one reads its area. Cut by the surface, the smooth support
     would read the top rows as expanded (the second row of a lattice by 3.2 %, against 0.8 % for the KO96 weight of
-    re_n), and the PPE would pull them down."""
+    re_n), and the PPE would compress them."""
     deviation = (f.number_density[i] - c.n0_n) / c.n0_n
     if c.source_weight == 1:
         n_s = smooth_density(state, nb, f, c, i)
