@@ -177,7 +177,9 @@ class MPSConfig(SceneModel):
     source_weight: Literal["ko96", "smooth"] = Field(
         "ko96", description="Weight of the number density in the density error of the 'density', 'mixed' and "
         "'damped' sources: 'ko96' (r_e/r - 1 of radius_density, KO96) or 'smooth' (the Wendland C2 function of "
-        "radius_laplacian, which reads a disordered arrangement at nearly its true area; docs/physics.md §2.9).")
+        "radius_laplacian, which reads a disordered arrangement at nearly its true area, where the free surface does "
+        "not cut its support; a particle is then on the surface only when both densities read below "
+        "surface_threshold; docs/physics.md §2.9).")
     gradient: Literal["ko96", "cmps"] = Field(
         "ko96", description="Pressure gradient: 'ko96' (KO98 p-hat form) or 'cmps' (Khayyer & Gotoh 2008; see docs/validation/mps.md)."
     )
