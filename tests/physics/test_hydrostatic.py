@@ -25,19 +25,27 @@ def _after_settling(rec, name):
     return t[keep], v[keep, 0]
 
 
-def test_pressure_at_depth_is_hydrostatic(tank):
-    scene, _, rec = tank
-    # Depth is measured from the Dirichlet line p = 0: the centres of the top particle row, half a spacing
-    # below the fill height (the particle-extent surface). Against the fill height itself the model reads
-    # about l0/(2 depth) low (2.5 % at mid-depth) by construction, whatever the solver.
+def hydrostatic_pressure(scene, probe):
+    """ρ g depth at ``probe``. Depth is measured from the Dirichlet line p = 0: the centres of the top particle row,
+    half a spacing below the fill height (the particle-extent surface). Against the fill height itself the model
+    reads about l0/(2 depth) low (2.5 % at mid-depth) by construction, whatever the solver."""
     surface = scene.fluid[0].z_max - 0.5 * scene.mps.particle_spacing
-    rho_g = scene.physics.density * scene.physics.gravity
+    return scene.physics.density * scene.physics.gravity * (surface - probe.z)
+
+
+def assert_pressures_hydrostatic(scene, rec, rel):
+    """The time-mean pressure of every pressure probe after settling within ``rel`` of ρ g depth."""
     for probe in scene.probe:
         if probe.kind != "pressure":
             continue
         _, p = _after_settling(rec, probe.name)
-        expected = rho_g * (surface - probe.z)
-        assert abs(p.mean() - expected) / expected < tol.HYDROSTATIC_PRESSURE_REL, (probe.name, p.mean(), expected)
+        expected = hydrostatic_pressure(scene, probe)
+        assert abs(p.mean() - expected) / expected < rel, (probe.name, p.mean(), expected)
+
+
+def test_pressure_at_depth_is_hydrostatic(tank):
+    scene, _, rec = tank
+    assert_pressures_hydrostatic(scene, rec, tol.HYDROSTATIC_PRESSURE_REL)
 
 
 def assert_level_held(scene, rec):
@@ -87,9 +95,7 @@ def _bottom_noise(scene, rec):
     """The temporal standard deviation of the bottom probe's pressure after settling, over ρ g depth (the
     still_pressure_noise metric of `tidemmps sweep`)."""
     _, p = _after_settling(rec, "p_bottom")
-    probe = next(p for p in scene.probe if p.name == "p_bottom")
-    depth = scene.fluid[0].z_max - 0.5 * scene.mps.particle_spacing - probe.z
-    return p.std() / (scene.physics.density * scene.physics.gravity * depth)
+    return p.std() / hydrostatic_pressure(scene, next(probe for probe in scene.probe if probe.name == "p_bottom"))
 
 
 def test_damped_source_with_the_smooth_weight_is_hydrostatic_level_and_quieter_than_ko96(scene_path, tank):
@@ -105,13 +111,7 @@ def test_damped_source_with_the_smooth_weight_is_hydrostatic_level_and_quieter_t
     scene = load_scene(scene_path("hydrostatic_tank"), ['mps.source="damped"', "mps.density_oscillation_time=0.002",
                                                          'mps.source_weight="smooth"'])
     _, rec = run_in_memory(scene)
-    surface = scene.fluid[0].z_max - 0.5 * scene.mps.particle_spacing
-    rho_g = scene.physics.density * scene.physics.gravity
-    for name in ("p_bottom", "p_mid"):
-        probe = next(p for p in scene.probe if p.name == name)
-        _, p = _after_settling(rec, name)
-        expected = rho_g * (surface - probe.z)
-        assert abs(p.mean() - expected) / expected < tol.STILL_TANK_PRESSURE_REL, (name, p.mean(), expected)
+    assert_pressures_hydrostatic(scene, rec, tol.STILL_TANK_PRESSURE_REL)
     _, level = _after_settling(rec, "level")
     assert abs(level.mean() - scene.fluid[0].z_max) < tol.STILL_TANK_LEVEL_L0 * scene.mps.particle_spacing
     assert _bottom_noise(scene, rec) < _bottom_noise(ko96_scene, ko96_rec)

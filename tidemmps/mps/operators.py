@@ -78,6 +78,12 @@ def smooth_density(state: ti.template(), nb: ti.template(), f: ti.template(), c,
 
 
 @ti.func
+def smooth_support_cut(n_s, c):
+    """Whether a smooth number density n_s reads its support cut by the free surface: n_s < β n0_s (§2.9)."""
+    return n_s < c.beta * c.n0_s
+
+
+@ti.func
 def on_free_surface(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, n):
     """Whether particle i, of KO96 number density n = n*_i, is on the free surface: n < β n0 (KO96); with the smooth
     weight (``c.source_weight`` 1) also n_s,i < β n0_s, its smooth support cut by the surface (docs/physics.md
@@ -87,7 +93,7 @@ def on_free_surface(state: ti.template(), nb: ti.template(), f: ti.template(), c
     particles' lie below 0.94 n0_s."""
     surface = n < c.beta * c.n0_n
     if surface and c.source_weight == 1:
-        surface = smooth_density(state, nb, f, c, i) < c.beta * c.n0_s
+        surface = smooth_support_cut(smooth_density(state, nb, f, c, i), c)
     return surface
 
 
@@ -103,7 +109,7 @@ def source_deviation(state: ti.template(), nb: ti.template(), f: ti.template(), 
     deviation = (f.number_density[i] - c.n0_n) / c.n0_n
     if c.source_weight == 1:
         n_s = smooth_density(state, nb, f, c, i)
-        if n_s >= c.beta * c.n0_s:
+        if not smooth_support_cut(n_s, c):
             deviation = n_s / c.n0_s - 1.0
     return deviation
 
