@@ -77,13 +77,17 @@ def reference_data() -> Path:
 
 def run_in_memory(scene, stop=None, max_steps=None):
     """Build ``scene``, run it (to its stop time, ``stop`` or ``max_steps``) into a MemoryRecorder opened with the
-    real RunInfo, as ``tidemmps run`` would; returns ``(simulation, recorder)``."""
+    real RunInfo, as ``tidemmps run`` would; returns ``(simulation, recorder)``.
+
+    Taichi is restarted first (``runtime.restart``): a run of a scene at a size already run compiles nothing. The
+    simulation returned by an earlier call is dead from then on (its fields raise); its recorder stays readable."""
     from tidemmps.recorders import MemoryRecorder
     from tidemmps.scene.build import build_simulation
     from tidemmps.scene.geometry import particle_set
     from tidemmps.scene.run_info import run_info
     from tidemmps.simulation import add_output
 
+    runtime.restart()
     particles = particle_set(scene)
     simulation = build_simulation(scene, particles)
     recorder = MemoryRecorder()

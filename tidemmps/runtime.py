@@ -116,6 +116,18 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int = 0, debug: boo
     return _active
 
 
+def restart() -> None:
+    """Initialise Taichi again with the active configuration (nothing when none is active), which frees every
+    field and kernel of the runtime. For a process that builds one simulation after another: a kernel's key in
+    the offline cache includes the ids of the fields it touches, and the ids count up over a runtime's life, so
+    without a restart every new simulation compiles all its kernels again (~1–3 s on this machine's scenes) even
+    where an earlier one of the same size compiled them; after one it finds them."""
+    global _active
+    if _active is not None:
+        config, _active = _active.requested, None
+        init(config.arch, config.precision, config.threads, config.debug)
+
+
 def active() -> ActiveRuntime | None:
     return _active
 

@@ -26,7 +26,10 @@ Shell, which examples run (``shell_examples``):
 How they run: in document order (README.md, then docs/*.md by name) in one temporary working directory, so that
 recordings land there and a command reading an earlier one's output (``tidemmps validate recordings/...``) finds
 it; each as ``python -m tidemmps ...`` in its own process, with ``TIDEMMPS_MAX_STEPS=3`` (a run stops after three
-steps with status "stopped: ..."). A command identical to one already run is not run again. A repository file a
+steps with status "stopped: ..."). A command identical to one already run is not run again, and a ``tidemmps run`` of a
+scene that an earlier example ran, with nothing but ``--set`` values after the scene, is checked instead (``tidemmps
+check SCENE --set ...``: its keys and values are validated and its particles built; three more steps of a scene
+already stepped cost a Taichi start and compile, ~10 s each, and test nothing the first run did not). A repository file a
 command names (``docs/charts/still_tank_sweep.csv``, ``scenes/dam_break.toml``) is copied to the same relative path
 first, so what the command writes beside it stays in the temporary directory. Each must exit 0 without a traceback.
 """
@@ -207,19 +210,45 @@ def test_the_shell_examples_are_found_by_the_rule():
 
 
 @pytest.mark.slow
+def run_or_check(argv: tuple[str, ...], scenes_run: set[str]) -> tuple[str, ...]:
+    """What the docs test executes for the example ``argv`` (the module docstring's rule): a ``run`` of a scene in
+    ``scenes_run`` with only ``--set`` values after it becomes ``check`` of the same; a ``run`` adds its scene."""
+    if argv[:1] != ("run",):
+        return argv
+    rest = argv[1:]
+    scene, options = (rest[0], rest[1:]) if rest and not rest[0].startswith("-") else (DEFAULT_SCENE, rest)
+    only_sets = options and all(word == "--set" for word in options[::2]) and len(options) % 2 == 0
+    if scene in scenes_run and only_sets:
+        return ("check", scene, *options)
+    scenes_run.add(scene)
+    return argv
+
+
+def test_a_second_run_of_a_scene_with_other_values_is_a_check():
+    scenes = set()
+    assert run_or_check(("run",), scenes) == ("run",) and scenes == {DEFAULT_SCENE}
+    assert run_or_check(("run", DEFAULT_SCENE, "--set", "a.b=1"), scenes) == ("check", DEFAULT_SCENE, "--set", "a.b=1")
+    assert run_or_check(("run", "dam_break", "--out", "x"), scenes) == ("run", "dam_break", "--out", "x")
+    assert run_or_check(("run", "dam_break", "--out", "y"), scenes)[0] == "run"  # another example may read its out
+    assert run_or_check(("run", "--resume", "x"), scenes)[0] == "run"
+    assert run_or_check(("run", "dam_break", "--set", "c.d=2"), scenes) == ("check", "dam_break", "--set", "c.d=2")
+    assert run_or_check(("run", "block_drop", "--set", "c.d=2"), scenes)[0] == "run"  # its first run
+
+
 def test_every_shell_example_runs_as_written(tmp_path):
     env = dict(os.environ, TIDEMMPS_MAX_STEPS=MAX_STEPS)
-    done, failures = set(), []
+    done, scenes_run, failures = set(), set(), []
     for example in shell_examples():
         if example.skipped or example.argv in done:
             continue
         done.add(example.argv)
-        for word in example.argv:
+        argv = run_or_check(example.argv, scenes_run)
+        for word in argv:
             named = REPO / word
             if not Path(word).is_absolute() and named.is_file() and not (tmp_path / word).exists():
                 (tmp_path / word).parent.mkdir(parents=True, exist_ok=True)
                 shutil.copy2(named, tmp_path / word)
-        result = subprocess.run([sys.executable, "-m", "tidemmps", *example.argv], cwd=tmp_path, env=env,
+        result = subprocess.run([sys.executable, "-m", "tidemmps", *argv], cwd=tmp_path, env=env,
                                 capture_output=True, text=True, timeout=600)
         output = result.stdout + result.stderr
         if result.returncode != 0 or "Traceback" in output:
