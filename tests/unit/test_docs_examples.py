@@ -209,7 +209,6 @@ def test_the_shell_examples_are_found_by_the_rule():
         assert span in texts, f"INLINE_NOT_RUN: {span!r} is in no document any more"
 
 
-@pytest.mark.slow
 def run_or_check(argv: tuple[str, ...], scenes_run: set[str]) -> tuple[str, ...]:
     """What the docs test executes for the example ``argv`` (the module docstring's rule): a ``run`` of a scene in
     ``scenes_run`` with only ``--set`` values after it becomes ``check`` of the same; a ``run`` adds its scene."""
@@ -235,6 +234,7 @@ def test_a_second_run_of_a_scene_with_other_values_is_a_check():
     assert run_or_check(("run", "block_drop", "--set", "c.d=2"), scenes)[0] == "run"  # its first run
 
 
+@pytest.mark.slow
 def test_every_shell_example_runs_as_written(tmp_path):
     env = dict(os.environ, TIDEMMPS_MAX_STEPS=MAX_STEPS)
     done, scenes_run, failures = set(), set(), []
