@@ -32,6 +32,7 @@ FREE_SURFACE_DRIFT_L0 = 0.25  # [l0] "no drift": mean level of the second half v
 # issue 15's still-tank criteria: the time-mean pressure at depth within 1 % of ρ g depth, the level within 0.25 l0
 STILL_TANK_PRESSURE_REL = 0.01
 STILL_TANK_LEVEL_L0 = 0.25
+STILL_TANK_NOISE_RATIO = 3.0  # and the bottom pressure's temporal RMS at least 3 times below standard KO96's
 STILL_WATER_SPEED_FRACTION = 0.1  # still water: spurious mean velocity below 10 % of the long-wave speed √(g h)
 DAM_BREAK_FRONT_REL = 0.10  # issue 2: front Z = x/L within 10 % of Martin & Moyce (1952) for T ≤ 3
 DAM_BREAK_HEIGHT_REL = 0.08  # issue 2: column height h/2L within 8 % for τ ≤ 3
