@@ -133,17 +133,22 @@ def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
 @pytest.mark.slow
 def test_reflected_wave_leaves_offshore(flumes):
     """The standing wave does not grow (the reflected wave leaves through the interface into the sponge): from
-    the first two measured periods to the last two, the mean height at each gauge changes by less than 15 % of H
-    more than in the wave model alone (an interface that traps the reflection grew it by 60 %). The offshore wave
-    heights and the reflection coefficient on the wave grid are printed (docs/validation/coupling.md §7e: 0.61–0.63
-    against the wave model's 0.84 in the 25 s runs)."""
+    the first two measured periods to the last two, the mean height changes by less than 15 % of H more than in
+    the wave model alone, averaged over the six gauges. An interface that traps the reflection grows every gauge:
+    +0.12 … +0.72 H, +0.38 H on average (docs/validation/coupling.md §7c). One gauge's change is no measure of
+    growth: the MPS gauges wander by ±0.1–0.2 H from one pair of periods to another (on one round-off path the
+    wall gauge m12_9 read +0.185 H over periods 1–10 and −0.05 H from periods 2–10 to 11–20 of a 44 s run; §7e).
+    The offshore wave heights and the reflection coefficient on the wave grid are printed (§7e: 0.61–0.63 against
+    the wave model's 0.84 in the 25 s runs)."""
     coupled, alone = flumes
+    growths = []
     for name in MPS_GAUGES:
         a = period_heights(*_series(coupled, name), PERIOD, measured_start(coupled))
         b = period_heights(*_series(alone, name), PERIOD, measured_start(alone))
-        growth = (a[-2:].mean() - a[:2].mean()) - (b[-2:].mean() - b[:2].mean())
-        print(f"{name}: growth beyond the wave model's {growth / HEIGHT:+.3f} H")
-        assert growth < 0.15 * HEIGHT, (name, a, b)
+        growths.append((a[-2:].mean() - a[:2].mean()) - (b[-2:].mean() - b[:2].mean()))
+        print(f"{name}: growth beyond the wave model's {growths[-1] / HEIGHT:+.3f} H")
+    print(f"mean growth over the gauges: {np.mean(growths) / HEIGHT:+.3f} H")
+    assert np.mean(growths) < 0.15 * HEIGHT, np.round(np.array(growths) / HEIGHT, 3)
     a = period_heights(*_series(coupled, "offshore"), PERIOD, measured_start(coupled))
     b = period_heights(*_series(alone, "offshore"), PERIOD, measured_start(alone))
     print(f"offshore heights: coupled {np.round(a, 4)}, alone {np.round(b, 4)}")
