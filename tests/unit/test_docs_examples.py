@@ -29,9 +29,10 @@ it; each as ``python -m tidemmps ...`` in its own process, with ``TIDEMMPS_MAX_S
 steps with status "stopped: ..."). A command identical to one already run is not run again, and a ``tidemmps run`` of a
 scene that an earlier example ran, with nothing but ``--set`` values after the scene, is checked instead (``tidemmps
 check SCENE --set ...``: its keys and values are validated and its particles built; three more steps of a scene
-already stepped cost a Taichi start and compile, ~10 s each, and test nothing the first run did not). A repository file a
-command names (``docs/charts/still_tank_sweep.csv``, ``scenes/dam_break.toml``) is copied to the same relative path
-first, so what the command writes beside it stays in the temporary directory. Each must exit 0 without a traceback.
+already stepped cost a Taichi start and compile, ~10 s each, and test nothing the first run did not). A repository
+file a command names (``docs/charts/still_tank_sweep.csv``, ``scenes/dam_break.toml``) is copied to the same
+relative path first, so what the command writes beside it stays in the temporary directory. Each must exit 0
+without a traceback.
 """
 
 import os
