@@ -112,8 +112,9 @@ def measured_start(recorder) -> float:
 def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
     """Over the measured periods, the mean wave height at each MPS gauge in front of the wall (depth-method gauges)
     is that of the same gauge in the Boussinesq-only flume within 10 % of H, over the issue's 10 periods. Measured
-    on this run (Δt = 2.5 ms, two MPS steps per exchange): −0.087 … +0.044 H, since the MPS surface beside the
-    piston is read beyond the wall particles' reach (3–9 l0). The documented runs at Δt = 2 ms: worst 0.080 H two-way
+    on this run (Δt = 2.5 ms, two MPS steps per exchange): −0.087 … +0.044 H, and −0.033 … +0.068 H on an AMD EPYC
+    machine's round-off path, since the MPS surface beside the piston is read beyond the wall particles' reach
+    (3–9 l0). The documented runs at Δt = 2 ms: worst 0.080 H two-way
     and 0.086 H one-way on the shipped code, 0.052 and 0.080 H two-way on two other round-off paths, 0.095 H at
     l0 = 1 cm; with the old 0.5–4.5 l0 strip 0.10–0.14 H
     (docs/validation/coupling.md §7e). A 12 s run of 4 periods, the build-up included, is no proxy for it: on two
