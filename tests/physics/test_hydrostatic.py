@@ -33,14 +33,18 @@ def hydrostatic_pressure(scene, probe):
     return scene.physics.density * scene.physics.gravity * (surface - probe.z)
 
 
-def assert_pressures_hydrostatic(scene, rec, rel):
-    """The time-mean pressure of every pressure probe after settling within ``rel`` of ρ g depth."""
+def assert_pressures_hydrostatic(scene, rec, rel) -> dict[str, float]:
+    """The time-mean pressure of every pressure probe after settling within ``rel`` of ρ g depth; returns each
+    probe's mean over ρ g depth."""
+    ratios = {}
     for probe in scene.probe:
         if probe.kind != "pressure":
             continue
         _, p = _after_settling(rec, probe.name)
         expected = hydrostatic_pressure(scene, probe)
         assert abs(p.mean() - expected) / expected < rel, (probe.name, p.mean(), expected)
+        ratios[probe.name] = p.mean() / expected
+    return ratios
 
 
 def test_pressure_at_depth_is_hydrostatic(tank):
@@ -103,7 +107,8 @@ def test_damped_source_with_the_smooth_weight_meets_the_still_tank_criteria(scen
     mps.source_weight = "smooth", docs/physics.md §2.8-2.9) at the shipped tank's Δt: issue 15's still-tank
     criteria, the mean pressures within 1 % of ρ g depth, the level within 0.25 l0, and a bottom-pressure noise at
     least 3 times below the KO96 source's at equal settings (the module's tank). Measured here: 1.001 and 1.000
-    ρ g depth, -0.05 l0, a noise of 0.0040 against KO96's 0.0250 (6.3 times). The 1.5-s sweep of
+    ρ g depth, -0.05 l0, a noise of 0.0040 against KO96's 0.0250 (6.3 times); on an AMD EPYC machine's round-off
+    path 1.002 and 1.002, +0.00 l0, 0.0044 against 0.0251 (5.8 times). The 1.5-s sweep of
     docs/validation/mps.md (eighth pass) meets the same at every point of l0 = 5, 2.5 mm × three steps (5.3-150
     times); at T = 2 ms this point was 2.8 times, and without the two rules near the free surface the noise was 9
     times KO96's.
@@ -112,13 +117,12 @@ def test_damped_source_with_the_smooth_weight_meets_the_still_tank_criteria(scen
     scene = load_scene(scene_path("hydrostatic_tank"), ['mps.source="damped"', "mps.density_oscillation_time=0.003",
                                                          'mps.source_weight="smooth"'])
     _, rec = run_in_memory(scene)
-    assert_pressures_hydrostatic(scene, rec, tol.STILL_TANK_PRESSURE_REL)
+    ratios = assert_pressures_hydrostatic(scene, rec, tol.STILL_TANK_PRESSURE_REL)
     _, level = _after_settling(rec, "level")
     l0 = scene.mps.particle_spacing
     assert abs(level.mean() - scene.fluid[0].z_max) < tol.STILL_TANK_LEVEL_L0 * l0
     noise, ko96_noise = _bottom_noise(scene, rec), _bottom_noise(ko96_scene, ko96_rec)
-    means = ", ".join(f"{p.name} {_after_settling(rec, p.name)[1].mean() / hydrostatic_pressure(scene, p):.4f}"
-                      for p in scene.probe if p.kind == "pressure")
+    means = ", ".join(f"{name} {ratio:.4f}" for name, ratio in ratios.items())
     print(f"damped T = 3 ms, smooth: {means} of ρ g depth, level {(level.mean() - scene.fluid[0].z_max) / l0:+.3f} l0,"
           f" noise {noise:.4f} against KO96's {ko96_noise:.4f} ({ko96_noise / noise:.1f} times)")
     assert noise * tol.STILL_TANK_NOISE_RATIO < ko96_noise
