@@ -24,15 +24,15 @@ Shell, which examples run (``shell_examples``):
   the default scene.
 
 How they run: in document order (README.md, then docs/*.md by name) in one temporary working directory, so that
-recordings land there and a command reading an earlier one's output (``tidemmps validate recordings/...``) finds
-it; each as ``python -m tidemmps ...`` in its own process, with ``TIDEMMPS_MAX_STEPS=3`` (a run stops after three
-steps with status "stopped: ..."). A command identical to one already run is not run again, and a ``tidemmps run`` of a
-scene that an earlier example ran, with nothing but ``--set`` values after the scene, is checked instead (``tidemmps
-check SCENE --set ...``: its keys and values are validated and its particles built; three more steps of a scene
-already stepped cost a Taichi start and compile, ~10 s each, and test nothing the first run did not). A repository
-file a command names (``docs/charts/still_tank_sweep.csv``, ``scenes/dam_break.toml``) is copied to the same
-relative path first, so what the command writes beside it stays in the temporary directory. Each must exit 0
-without a traceback.
+recordings land there and a command reading an earlier one's output (``tidemmps validate recordings/...``) finds it;
+each as ``python -m tidemmps ...`` in its own process, with ``TIDEMMPS_MAX_STEPS=3`` (a run stops after three steps
+with status "stopped: ..."). A command identical to one already run is not run again, and a ``tidemmps run`` of a
+scene that an earlier example ran into its default folder (no ``--out``, no ``--resume``), with nothing but
+``--set`` values after the scene, is checked instead (``tidemmps check SCENE --set ...``: its keys and values are
+validated and its particles built; three more steps of a scene already stepped cost a Taichi start and compile, ~10
+s each, and test nothing the first run did not). A repository file a command names
+(``docs/charts/still_tank_sweep.csv``, ``scenes/dam_break.toml``) is copied to the same relative path first, so what
+the command writes beside it stays in the temporary directory. Each must exit 0 without a traceback.
 """
 
 import os
@@ -212,7 +212,9 @@ def test_the_shell_examples_are_found_by_the_rule():
 
 def run_or_check(argv: tuple[str, ...], scenes_run: set[str]) -> tuple[str, ...]:
     """What the docs test executes for the example ``argv`` (the module docstring's rule): a ``run`` of a scene in
-    ``scenes_run`` with only ``--set`` values after it becomes ``check`` of the same; a ``run`` adds its scene."""
+    ``scenes_run`` with only ``--set`` values after it becomes ``check`` of the same; a ``run`` that writes the
+    scene's default folder (no ``--out``, no ``--resume``) adds its scene, so that a later example reading that
+    folder finds it written."""
     if argv[:1] != ("run",):
         return argv
     rest = argv[1:]
@@ -220,7 +222,8 @@ def run_or_check(argv: tuple[str, ...], scenes_run: set[str]) -> tuple[str, ...]
     only_sets = options and all(word == "--set" for word in options[::2]) and len(options) % 2 == 0
     if scene in scenes_run and only_sets:
         return ("check", scene, *options)
-    scenes_run.add(scene)
+    if not {"--out", "--resume"} & set(options):
+        scenes_run.add(scene)
     return argv
 
 
@@ -231,7 +234,9 @@ def test_a_second_run_of_a_scene_with_other_values_is_a_check():
     assert run_or_check(("run", "dam_break", "--out", "x"), scenes) == ("run", "dam_break", "--out", "x")
     assert run_or_check(("run", "dam_break", "--out", "y"), scenes)[0] == "run"  # another example may read its out
     assert run_or_check(("run", "--resume", "x"), scenes)[0] == "run"
-    assert run_or_check(("run", "dam_break", "--set", "c.d=2"), scenes) == ("check", "dam_break", "--set", "c.d=2")
+    assert scenes == {DEFAULT_SCENE}  # neither --out nor --resume writes the scene's default folder
+    assert run_or_check(("run", "dam_break", "--set", "c.d=2"), scenes)[0] == "run"  # its first default folder
+    assert run_or_check(("run", "dam_break", "--set", "c.d=3"), scenes) == ("check", "dam_break", "--set", "c.d=3")
     assert run_or_check(("run", "block_drop", "--set", "c.d=2"), scenes)[0] == "run"  # its first run
 
 

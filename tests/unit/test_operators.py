@@ -191,7 +191,8 @@ def test_full_rows_are_the_interior(ko96_box):
     """Guard: only the outermost fluid ring sees a dummy (at exactly 3 l0 < r_e,l); all other rows are full."""
     rows = full_laplacian_rows(ko96_box)
     assert len(rows) == (round(BOX / SPACING) - 2) ** 2
-    row_count = ko96_box.solver.fields.system.row_count.to_numpy()
+    system = ko96_box.solver.fields.system
+    row_count = system.row_end.to_numpy() - system.row_start.to_numpy()[:-1]
     assert np.all(row_count[rows] == ko96_box.solver.const_l.neighbours)
 
 

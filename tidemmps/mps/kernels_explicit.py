@@ -63,7 +63,8 @@ def collide(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float
 
 @ti.kernel
 def compute_minimum_pressure(state: ti.template(), nb: ti.template(), f: ti.template()):
-    """p̂_i for every particle (``operators.minimum_pressure``), the stabilisation of the KO98 gradient."""
+    """p̂_i for every particle (``operators.minimum_pressure``), the stabilisation of the pressure gradient; CMPS
+    needs it before ``correct`` (its Δp_ij holds p̂_j), the KO98 gradient has ``correct`` find its own p̂_i."""
     c = f.const[None]
     for i in range(state.active[None]):
         f.p_min[i] = minimum_pressure(state, nb, f, c, i)
@@ -72,11 +73,15 @@ def compute_minimum_pressure(state: ti.template(), nb: ti.template(), f: ti.temp
 @ti.kernel
 def correct(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float):
     """u' = −(Δt/ρ)⟨∇p⟩ at r*; uⁿ⁺¹ = u* + u', rⁿ⁺¹ = r* + Δt u' (fluid only); ⟨∇p⟩ by
-    ``operators.pressure_gradient`` (KO98 or CMPS, with the gradient correction below the surface)."""
+    ``operators.pressure_gradient`` (KO98 or CMPS, with the gradient correction below the surface). KO98 reads
+    only its own p̂_i, found here in the same visit of the neighbours (they are in cache for the gradient's
+    sums: one pass over the list fewer than a kernel of its own); CMPS reads the p̂ of ``compute_minimum_pressure``."""
     c = f.const[None]
     for i in range(state.active[None]):
         f.dv[i] = ti.Vector([0.0, 0.0])
         if state.kind[i] == FLUID:
+            if not c.cmps:
+                f.p_min[i] = minimum_pressure(state, nb, f, c, i)
             sums = gradient_sums(state, nb, f, c, i)
             f.dv[i] = -dt / c.rho * pressure_gradient(sums, c, f.flag[i] == UNKNOWN, GC_MIN_DETERMINANT)
     _move_fluid(state, f, dt, False)

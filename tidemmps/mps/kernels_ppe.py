@@ -33,6 +33,7 @@ from tidemmps.mps.operators import (
     SURFACE,
     UNKNOWN,
     density_rate,
+    distance_within,
     divergence,
     fold_neighbors,
     number_density,
@@ -77,45 +78,44 @@ def _stored(f: ti.template(), value):
     return ti.cast(ti.cast(value, f.system.val.dtype), float)
 
 
+@runtime.float_types
+def _types() -> None:
+    global RowSums
+    RowSums = ti.types.struct(diagonal=float, next=ti.i32)
+
+
 @ti.func
-def _visit_row_diagonal(state: ti.template(), f: ti.template(), c, i, j, acc):
-    """acc = (diagonal, count of unknown neighbours): every non-dummy neighbour within re_l adds a w to the diagonal;
-    the unknown ones (up to the row capacity) become entries."""
+def _entry(A: ti.template(), m, j, value):
+    """Entry m of its row: column j, the off-diagonal −``value`` in the matrix's storage precision."""
+    A.col[m] = j
+    A.val[m] = ti.cast(-value, A.val.dtype)
+
+
+@ti.func
+def _visit_diagonal_and_upper(state: ti.template(), f: ti.template(), c, i, j, acc):
+    """acc = (diagonal, next entry): every non-dummy neighbour within re_l adds its a w to the diagonal; an unknown
+    one with j > i also becomes the row's next entry while the row has room (up to the next row's start)."""
     if state.kind[j] != DUMMY:
-        w = weight((state.x[j] - state.x[i]).norm(), c.re_l)
+        w = weight(distance_within(state.x[j] - state.x[i], c.re_l), c.re_l)
         if w > 0.0:
-            acc[0] += _stored(f, c.lap_coef * w)
-            if f.flag[j] == UNKNOWN and acc[1] < f.system.row_capacity:
-                acc[1] += 1.0
+            value = c.lap_coef * w
+            acc.diagonal += _stored(f, value)
+            if j > i and f.flag[j] == UNKNOWN and acc.next < f.system.row_start[i + 1]:
+                _entry(f.system, acc.next, j, value)
+                acc.next += 1
+                ti.atomic_max(f.system.bandwidth[None], j - i)
     return acc
 
 
 @ti.func
-def _row_entry(state: ti.template(), f: ti.template(), c, i, j, m, upper: ti.template()):
-    """Entry m of row i for an unknown, non-dummy neighbour j within re_l (while the row has room); returns the next."""
-    A = f.system
-    if state.kind[j] != DUMMY and f.flag[j] == UNKNOWN and m < A.row_start[i + 1]:
-        w = weight((state.x[j] - state.x[i]).norm(), c.re_l)
-        if w > 0.0:
-            A.col[m] = j
-            A.val[m] = ti.cast(-c.lap_coef * w, A.val.dtype)
-            m += 1
-            if ti.static(upper):
-                ti.atomic_max(A.bandwidth[None], j - i)
-    return m
-
-
-@ti.func
-def _visit_upper_entry(state: ti.template(), f: ti.template(), c, i, j, m):
-    if j > i:
-        m = _row_entry(state, f, c, i, j, m, True)
-    return m
-
-
-@ti.func
 def _visit_lower_entry(state: ti.template(), f: ti.template(), c, i, j, m):
-    if j < i:
-        m = _row_entry(state, f, c, i, j, m, False)
+    """The row's next entry m for an unknown, non-dummy neighbour j < i within re_l, while the row has room;
+    returns the next."""
+    if j < i and state.kind[j] != DUMMY and f.flag[j] == UNKNOWN and m < f.system.row_start[i + 1]:
+        w = weight(distance_within(state.x[j] - state.x[i], c.re_l), c.re_l)
+        if w > 0.0:
+            _entry(f.system, m, j, c.lap_coef * w)
+            m += 1
     return m
 
 
@@ -144,17 +144,30 @@ def source(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, dt):
 
 @ti.kernel
 def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: float) -> ti.i32:
-    """Fill the system A = ``f.system`` (diagonal, right-hand side, compressed off-diagonal rows); zero the pressure
-    of non-unknown rows.
+    """Fill the system A = ``f.system`` (diagonal, right-hand side, off-diagonal rows); zero the pressure of
+    non-unknown rows.
 
-    Three passes: count each row's entries (with diag and rhs), row starts by a serial prefix sum, fill the rows in
-    neighbour order (so the matrix does not depend on the thread count). Returns the unknown count.
+    Two passes: the row starts by a serial prefix sum that gives each unknown row room for every entry it can
+    have (its neighbour count, at most the row capacity); then each row from two visits of its neighbour list, the
+    second with the list in cache: the diagonal with the entries j > i, then the entries j < i, each in neighbour
+    order (so the matrix does not depend on the thread count). A row ends at ``row_end``, its unused room after
+    it. Returns the unknown count.
     """
     c = f.const[None]
     A = f.system
+    A.row_start[0] = 0
+    A.bandwidth[None] = 0
+    ti.loop_config(serialize=True)
+    for i in range(state.active[None]):
+        room = 0
+        if f.flag[i] == UNKNOWN:
+            room = ti.min(nb.neighbor_count[i], A.row_capacity)
+        A.row_start[i + 1] = A.row_start[i] + room
     unknowns = 0
     for i in range(state.active[None]):
-        A.row_count[i] = 0
+        start = A.row_start[i]
+        A.upper_end[i] = start
+        A.row_end[i] = start
         if f.flag[i] != UNKNOWN:
             A.diag[i] = 1.0
             A.rhs[i] = 0.0
@@ -162,20 +175,12 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
             state.p_solve[i] = 0.0
         else:
             unknowns += 1
-            row = fold_neighbors(nb, i, _visit_row_diagonal, state, f, c,
-                                 ti.Vector([c.alpha_c * c.rho / (dt * dt), 0.0]))
-            A.row_count[i] = ti.cast(row[1], ti.i32)
-            A.diag[i] = row[0]
+            row = fold_neighbors(nb, i, _visit_diagonal_and_upper, state, f, c,
+                                 RowSums(diagonal=c.alpha_c * c.rho / (dt * dt), next=start))
+            A.diag[i] = row.diagonal
+            A.upper_end[i] = row.next
+            A.row_end[i] = fold_neighbors(nb, i, _visit_lower_entry, state, f, c, row.next)
             A.rhs[i] = source(state, nb, f, c, i, dt)
-    A.row_start[0] = 0
-    A.bandwidth[None] = 0
-    ti.loop_config(serialize=True)
-    for i in range(state.active[None]):
-        A.row_start[i + 1] = A.row_start[i] + A.row_count[i]
-    for i in range(state.active[None]):  # the entries with j > i first, then j < i, each in neighbour order
-        m = fold_neighbors(nb, i, _visit_upper_entry, state, f, c, A.row_start[i])
-        A.upper_end[i] = m
-        fold_neighbors(nb, i, _visit_lower_entry, state, f, c, m)
     return unknowns
 
 

@@ -18,6 +18,7 @@ Each solve kernel stops when ‖r‖² ≤ tolerance² ‖b‖² and returns (it
 with; the host side (``pressure_solvers.py``) turns a miss into an error.
 """
 
+import numpy as np
 import taichi as ti
 
 from tidemmps import runtime
@@ -29,10 +30,10 @@ DILU_FLOOR = 0.05  # D̃ ≥ this × a_ii in the modified diagonal factorisation
 class SparseSystem:
     """A x = b on ``rows[None]`` ≤ ``count`` rows, at most ``row_capacity`` off-diagonal entries per row.
 
-    ``diag`` [count], ``rhs`` [count]; row i's off-diagonal entries are ``col``/``val[row_start[i]:row_start[i+1]]``
+    ``diag`` [count], ``rhs`` [count]; row i's off-diagonal entries are ``col``/``val[row_start[i]:row_end[i]]``
     (``val`` in ``value_dtype``, the runtime's float by default; products promote to the vectors' precision),
-    those with j > i first, up to ``upper_end[i]``; ``row_count`` [count] entries per row (assembly scratch);
-    ``bandwidth`` = max (j − i) over the entries.
+    those with j > i first, up to ``upper_end[i]``; a row may have unused room after its end, up to the next
+    row's start; ``bandwidth`` = max (j − i) over the entries.
     """
 
     def __init__(self, count: int, row_capacity: int, rows=None, value_dtype=None):
@@ -43,8 +44,8 @@ class SparseSystem:
             self.rows[None] = count
         self.diag = ti.field(float, count)
         self.rhs = ti.field(float, count)
-        self.row_count = ti.field(ti.i32, count)
         self.row_start = ti.field(ti.i32, count + 1)
+        self.row_end = ti.field(ti.i32, count)
         self.upper_end = ti.field(ti.i32, count)
         self.bandwidth = ti.field(ti.i32, ())
         self.col = ti.field(ti.i32, count * row_capacity)
@@ -55,9 +56,11 @@ class SparseSystem:
         from scipy import sparse
 
         n = int(self.rows[None])
-        start = self.row_start.to_numpy()[: n + 1]
-        nnz = int(start[n])
-        off = sparse.csr_matrix((self.val.to_numpy()[:nnz], self.col.to_numpy()[:nnz], start), shape=(n, n))
+        start, end = self.row_start.to_numpy()[:n], self.row_end.to_numpy()[:n]
+        counts = end - start
+        used = np.repeat(start - np.concatenate(([0], np.cumsum(counts)[:-1])), counts) + np.arange(counts.sum())
+        indptr = np.concatenate(([0], np.cumsum(counts)))
+        off = sparse.csr_matrix((self.val.to_numpy()[used], self.col.to_numpy()[used], indptr), shape=(n, n))
         return (off + sparse.diags(self.diag.to_numpy()[:n])).tocsr(), self.rhs.to_numpy()[:n].copy()
 
 
@@ -104,7 +107,7 @@ class JacobiWork:
 def row_product(A: ti.template(), vec: ti.template(), i):
     """(A v)_i from the whole row."""
     s = A.diag[i] * vec[i]
-    for k in range(A.row_start[i], A.row_start[i + 1]):
+    for k in range(A.row_start[i], A.row_end[i]):
         s += A.val[k] * vec[A.col[k]]
     return s
 
@@ -118,7 +121,7 @@ def residual_norms(A: ti.template(), x: ti.template()) -> ti.types.vector(2, ti.
     bb = ti.f64(0.0)
     for i in range(A.rows[None]):
         r = ti.cast(A.rhs[i], ti.f64) - ti.cast(A.diag[i], ti.f64) * ti.cast(x[i], ti.f64)
-        for k in range(A.row_start[i], A.row_start[i + 1]):
+        for k in range(A.row_start[i], A.row_end[i]):
             r -= ti.cast(A.val[k], ti.f64) * ti.cast(x[A.col[k]], ti.f64)
         rr += r * r
         bb += ti.cast(A.rhs[i], ti.f64) ** 2
@@ -130,7 +133,7 @@ def jacobi_sweep(A: ti.template(), w: ti.template(), x: ti.template(), omega: fl
     """x ← (1−ω) x + ω D⁻¹ (b − (A − D) x), through ``w.next``."""
     for i in range(A.rows[None]):
         off = 0.0
-        for k in range(A.row_start[i], A.row_start[i + 1]):
+        for k in range(A.row_start[i], A.row_end[i]):
             off += A.val[k] * x[A.col[k]]
         w.next[i] = (1.0 - omega) * x[i] + omega * (A.rhs[i] - off) / A.diag[i]
     for i in range(A.rows[None]):
@@ -321,7 +324,7 @@ def _split_forward(A: ti.template(), w: ti.template()) -> ti.types.vector(2, ti.
         t = w.t[i]
         s = w.phat[i] - w.excess[i] * t
         r = d * w.rhat[i]
-        for e in range(A.upper_end[i], A.row_start[i + 1]):
+        for e in range(A.upper_end[i], A.row_end[i]):
             j = A.col[e]
             a = A.val[e]
             s -= a * w.s[j]
@@ -360,7 +363,7 @@ def _modified_dilu_diagonal(A: ti.template(), w: ti.template()):
             upper += A.val[e]
         w.s[i] = upper
         d = A.diag[i]
-        for e in range(A.upper_end[i], A.row_start[i + 1]):
+        for e in range(A.upper_end[i], A.row_end[i]):
             j = A.col[e]
             d -= A.val[e] * w.s[j] / w.dtilde[j]
         d = ti.max(d, DILU_FLOOR * A.diag[i])
@@ -401,7 +404,7 @@ def cg_split(A: ti.template(), w: ti.template(), x: ti.template(), tolerance_sq:
     for i in range(n):
         d = w.dtilde[i]
         y = w.s[i]
-        for e in range(A.upper_end[i], A.row_start[i + 1]):
+        for e in range(A.upper_end[i], A.row_end[i]):
             y -= A.val[e] * w.rhat[A.col[e]]
         w.rhat[i] = y / d
         gamma += w.rhat[i] * d * w.rhat[i]

@@ -18,6 +18,7 @@ from tidemmps import runtime
 from tidemmps.contract.kinds import DUMMY, FLUID
 
 UNKNOWN, SURFACE, EXCLUDED = 0, 1, 2
+NEAR_BOUND = 1.000001  # of distance_within
 
 @runtime.float_types
 def _types() -> None:
@@ -32,6 +33,19 @@ def weight(r, re):
     if 0.0 < r < re:
         w = re / r - 1.0
     return w
+
+
+@ti.func
+def distance_within(d, re):
+    """|d| where it may be below ``re``, else ``re`` itself (which every weight and test of radius re reads as
+    outside): the square root is taken only for a squared distance below re² (1 + 10⁻⁶), a bound loose enough in
+    f32 and f64 that the exact test r < re still decides, as if |d| had been taken for every neighbour. Most of a
+    list (radius r_e,l + skin) lies beyond r_e,n, and all of it beyond the collision distance."""
+    r = re
+    r2 = d.dot(d)
+    if r2 < re * re * NEAR_BOUND:
+        r = ti.sqrt(r2)
+    return r
 
 
 @ti.func
@@ -57,7 +71,7 @@ def fold_neighbors(nb: ti.template(), i, visit: ti.template(), state: ti.templat
 # --- number density and its time derivative ---------------------------------------------------------------------
 @ti.func
 def _visit_number_density(state: ti.template(), f: ti.template(), c, i, j, acc):
-    return acc + weight((state.x[j] - state.x[i]).norm(), c.re_n)
+    return acc + weight(distance_within(state.x[j] - state.x[i], c.re_n), c.re_n)
 
 
 @ti.func
@@ -68,7 +82,7 @@ def number_density(state: ti.template(), nb: ti.template(), f: ti.template(), c,
 
 @ti.func
 def _visit_smooth_number_density(state: ti.template(), f: ti.template(), c, i, j, acc):
-    return acc + smooth_weight((state.x[j] - state.x[i]).norm(), c.re_l)
+    return acc + smooth_weight(distance_within(state.x[j] - state.x[i], c.re_l), c.re_l)
 
 
 @ti.func
@@ -134,10 +148,9 @@ def density_rate(state: ti.template(), nb: ti.template(), f: ti.template(), c, i
 @ti.func
 def _visit_divergence(state: ti.template(), f: ti.template(), c, i, j, acc):
     d = state.x[j] - state.x[i]
-    r2 = d.dot(d)
-    w = weight(ti.sqrt(r2), c.re_n)
+    w = weight(distance_within(d, c.re_n), c.re_n)
     if w > 0.0:
-        acc += (state.v[j] - state.v[i]).dot(d) * w / r2
+        acc += (state.v[j] - state.v[i]).dot(d) * w / d.dot(d)
     return acc
 
 
@@ -149,7 +162,7 @@ def divergence(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
 
 @ti.func
 def _visit_velocity_laplacian(state: ti.template(), f: ti.template(), c, i, j, acc):
-    r = (state.x[j] - state.x[i]).norm()
+    r = distance_within(state.x[j] - state.x[i], c.re_l)
     return acc + (state.v[j] - state.v[i]) * weight(r, c.re_l)
 
 
@@ -163,7 +176,7 @@ def velocity_laplacian_sum(state: ti.template(), nb: ti.template(), f: ti.templa
 # --- pressure gradient ---------------------------------------------------------------------------------------------
 @ti.func
 def _visit_minimum_pressure(state: ti.template(), f: ti.template(), c, i, j, acc):
-    if state.kind[j] != DUMMY and (state.x[j] - state.x[i]).norm() < c.re_n:
+    if state.kind[j] != DUMMY and distance_within(state.x[j] - state.x[i], c.re_n) < c.re_n:
         acc = ti.min(acc, state.p[j])
     return acc
 
@@ -178,9 +191,9 @@ def minimum_pressure(state: ti.template(), nb: ti.template(), f: ti.template(), 
 def _visit_gradient(state: ti.template(), f: ti.template(), c, i, j, acc):
     if state.kind[j] != DUMMY:
         d = state.x[j] - state.x[i]
-        r2 = d.dot(d)
-        r = ti.sqrt(r2)
+        r = distance_within(d, c.re_n)
         if r < c.re_n:
+            r2 = d.dot(d)
             dp = state.p[j] - f.p_min[i]
             if c.cmps:
                 dp = state.p[i] + state.p[j] - f.p_min[i] - f.p_min[j]
@@ -216,7 +229,7 @@ def pressure_gradient(sums, c, below_surface, min_determinant):
 @ti.func
 def _visit_collision(state: ti.template(), f: ti.template(), c, i, j, acc):
     d = state.x[j] - state.x[i]
-    r = d.norm()
+    r = distance_within(d, c.coll_dist)
     if 0.0 < r < c.coll_dist:
         n = d / r
         approach = (state.v[j] - state.v[i]).dot(n)

@@ -132,7 +132,8 @@ class MPSSolver(Stage):
         self.prepare_pressure_system(dt)
         self.last_solve = self.pressure_solver.solve(f.system, st.p_solve)  # warm-started from the previous solution
         P.publish_pressure(st, int(s.clip_negative_pressure))
-        E.compute_minimum_pressure(st, nb, f)
+        if s.gradient == "cmps":
+            E.compute_minimum_pressure(st, nb, f)
         E.correct(st, nb, f, dt)
         self.remove_departed(time + dt)
         self.steps += 1
