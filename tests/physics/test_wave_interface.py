@@ -111,10 +111,13 @@ def measured_start(recorder) -> float:
 @pytest.mark.slow
 def test_coupled_standing_wave_matches_the_wave_model_alone(flumes):
     """Over the measured periods, the mean wave height at each MPS gauge in front of the wall (depth-method gauges)
-    is that of the same gauge in the Boussinesq-only flume within 10 % of H, over the issue's 10 periods. Measured
-    on this run (Δt = 2.5 ms, two MPS steps per exchange): −0.087 … +0.044 H, and −0.033 … +0.068 H on an AMD EPYC
-    machine's round-off path, since the MPS surface beside the piston is read beyond the wall particles' reach
-    (3–9 l0). The documented runs at Δt = 2 ms: worst 0.080 H two-way
+    is that of the same gauge in the Boussinesq-only flume within 10 % of H, over the issue's 10 periods, since the
+    MPS surface beside the piston is read beyond the wall particles' reach (3–9 l0). Measured on this run (Δt =
+    2.5 ms, two MPS steps per exchange) with the dilu default on an AMD EPYC machine: −0.043 … +0.069 H. Over ten
+    round-off paths of this run on that machine (SSOR and dilu, PPE tolerances 3e-7 … 2e-6) the worst gauge read
+    0.046–0.101 H, one path over the bound; m12_0 reads +0.072 ± 0.020 H on all ten (docs/validation/coupling.md
+    §7e): the bound is the issue's, and one run is a draw from that spread. The SSOR path read −0.087 … +0.044 H
+    on the earlier machine, dilu 0.106 H there. The documented runs at Δt = 2 ms: worst 0.080 H two-way
     and 0.086 H one-way on the shipped code, 0.052 and 0.080 H two-way on two other round-off paths, 0.095 H at
     l0 = 1 cm; with the old 0.5–4.5 l0 strip 0.10–0.14 H
     (docs/validation/coupling.md §7e). A 12 s run of 4 periods, the build-up included, is no proxy for it: on two

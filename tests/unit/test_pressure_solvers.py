@@ -134,7 +134,7 @@ def test_the_scene_selects_the_solver_and_its_limits(system):
     assert isinstance(chosen, ConjugateGradient) and scene.mps.pressure_solver == "cg"
     assert chosen.tolerance == scene.mps.solver_tolerance
     assert chosen.max_iterations == scene.mps.solver_max_iterations
-    assert scene.mps.preconditioner == "auto" and chosen.preconditioner == "ssor"  # SSOR on the CPU backend
+    assert scene.mps.preconditioner == "auto" and chosen.preconditioner == "dilu"  # dilu on the CPU backend
     assert chosen.relaxation == scene.mps.ssor_relaxation
 
 

@@ -28,11 +28,14 @@ def failed_run(out, scene, *overrides, precision="f64"):
 
 
 def test_a_time_step_past_the_gravity_wave_limit_is_warned_of_and_stops_the_run(tmp_path):
-    """dt sqrt(g H)/l0 = 0.84 (the still tank at 3 ms): check and run warn; the water then speeds up past anything
-    gravity can give (it used to be caught a hundred steps later, when it jumped out of the tank)."""
+    """dt sqrt(g H)/l0 = 0.84 (the still tank at 3 ms): check and run warn; the run then stops with the step's
+    advice, the gravity-wave number and time.dt. Which check stops it depends on the round-off path: with the SSOR
+    preconditioner the water speeds up past anything gravity can give (energy growth, step 182); with dilu it
+    splashes out over the tank's top at step 524 while still slower than that (docs/validation/stability_map.md)."""
     message, stdout = failed_run(tmp_path / "run", TANK, "time.dt=0.003")
     assert "warning: gravity-wave number dt_max sqrt(g H)/l0 = 0.84 is above 0.3" in stdout
-    assert "energy growth" in message and "time.dt" in message
+    assert "energy growth" in message or "left the domain" in message, message
+    assert "time.dt" in message and "gravity-wave number" in message
 
 
 def test_a_courant_number_of_one_stops_the_run_naming_the_step_keys(tmp_path):

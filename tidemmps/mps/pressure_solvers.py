@@ -171,11 +171,11 @@ class Jacobi(_Solver):
 
 
 def resolve_preconditioner(name: str) -> str:
-    """"auto" → SSOR on the CPU backend (serial sweeps), Jacobi on a GPU; other names unchanged. (The modified
-    diagonal factorisation, "dilu", is faster on large systems but not the default: docs/validation/mps.md,
-    "Issue 15, third pass" and "fourth pass".)"""
+    """"auto" → the modified diagonal incomplete factorisation ("dilu", serial sweeps) on the CPU backend, Jacobi on
+    a GPU; other names unchanged. SSOR was the CPU default until 2026-12-24; dilu takes 1.6 times fewer iterations
+    at L/80 (docs/validation/mps.md, "Issue 15, third pass" and "tenth pass")."""
     if name == "auto":
-        return "ssor" if runtime.LIGHT_LOOPS_SERIAL else "jacobi"
+        return "dilu" if runtime.LIGHT_LOOPS_SERIAL else "jacobi"
     return name
 
 

@@ -41,7 +41,7 @@ class MPSSettings:
     solver_tolerance: float
     solver_max_iterations: int
     jacobi_relaxation: float
-    preconditioner: str      # of the CG: "jacobi", "ssor", "dilu" or "auto" (ssor on CPU, jacobi on GPU)
+    preconditioner: str      # of the CG: "jacobi", "ssor", "dilu" or "auto" (dilu on CPU, jacobi on GPU)
     ssor_relaxation: float
     reorder_interval: int
     courant: float           # max |u| Δt / l0 [-]

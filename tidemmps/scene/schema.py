@@ -146,8 +146,8 @@ class MPSConfig(SceneModel):
     preconditioner: PreconditionerChoice = Field(
         "auto", description="Preconditioner of the CG: 'jacobi' (diagonal), 'ssor' (symmetric SOR, serial: "
         "~3.4x fewer iterations than jacobi at L/80), 'dilu' (modified diagonal incomplete factorisation, serial: "
-        "~1.6x fewer than ssor at L/80, 1.2-1.4x faster steps; not the default), 'auto' = ssor on the CPU "
-        "backend, jacobi on a GPU (docs/validation/mps.md).")
+        "~1.6x fewer than ssor at L/80, ~1.3x faster steps), 'auto' = dilu on the CPU backend, jacobi on a GPU "
+        "(docs/validation/mps.md).")
     ssor_relaxation: float = Field(1.6, gt=0, lt=2, description="Relaxation omega of the SSOR preconditioner [-] "
                                    "(1.5-1.7 took the fewest iterations at L/80).")
     compressibility: float = Field(

@@ -1,8 +1,8 @@
 """``tidemmps bench --suite mps``: the dam break at several resolutions and the PPE solvers.
 
-1. The shipped dam break at several resolutions L/l0, with the default solver (SSOR-CG on the CPU), and the
-   finest again with each other preconditioner of the CG (on the CPU Jacobi and the modified diagonal
-   incomplete factorisation; on a GPU, where Jacobi is the default, SSOR and dilu): particle count (fluid + wall
+1. The shipped dam break at several resolutions L/l0, with the default solver (dilu-CG on the CPU), and the
+   finest again with each other preconditioner of the CG (on the CPU Jacobi and SSOR; on a GPU, where Jacobi is
+   the default, SSOR and dilu): particle count (fluid + wall
    + dummy), steps, wall time, particle-steps per second and mean PPE iterations, over ``steps`` steps after a
    warm-up (compilation and the first, cold-started pressure solves are outside the timed region).
 2. The same assembled PPE (the finest resolution, after the warm-up) solved to the same relative tolerance from
