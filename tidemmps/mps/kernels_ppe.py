@@ -93,7 +93,7 @@ def _entry(A: ti.template(), m, j, value):
 
 @ti.func
 def _visit_diagonal_and_upper(state: ti.template(), f: ti.template(), c, i, j, acc):
-    """acc = (diagonal, next entry): every non-dummy neighbour within re_l adds its a w to the diagonal; an unknown
+    """acc = (diagonal, next entry): every non-dummy neighbour within re_l adds a w to the diagonal; an unknown
     one with j > i also becomes the row's next entry while the row has room (up to the next row's start)."""
     if state.kind[j] != DUMMY:
         w = weight(distance_within(state.x[j] - state.x[i], c.re_l), c.re_l)

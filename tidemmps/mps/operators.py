@@ -18,7 +18,7 @@ from tidemmps import runtime
 from tidemmps.contract.kinds import DUMMY, FLUID
 
 UNKNOWN, SURFACE, EXCLUDED = 0, 1, 2
-NEAR_BOUND = 1.000001  # of distance_within
+NEAR_BOUND = 1.000001  # distance_within takes the root below re² times this: loose enough for f32 and f64
 
 @runtime.float_types
 def _types() -> None:
