@@ -154,8 +154,8 @@ def mps_chart(path: Path, rows: list[dict], solvers: list[dict], exponent: float
     a.loglog(n, [r["ms_per_step"] for r in rows], "o-", label=label)
     for other, marker in zip(others, "sD^v"):
         a.loglog(other["particles"], other["ms_per_step"], marker, label=f"{other['preconditioner']}-CG")
-    a.set(xlabel="particles (fluid + wall + dummy)", ylabel="ms per step",
-          title=f"dam break: time per step ~ N^{exponent:.2f}")
+    scaling = f" ~ N^{exponent:.2f}" if np.isfinite(exponent) else " (one resolution: no scaling)"
+    a.set(xlabel="particles (fluid + wall + dummy)", ylabel="ms per step", title="dam break: time per step" + scaling)
     a.legend()
     b.semilogx(n, [r["particle_steps_per_s"] for r in rows], "o-", label=label)
     for other, marker in zip(others, "sD^v"):
@@ -196,7 +196,8 @@ def run_mps_suite(out_dir: Path, resolutions: list[int], steps: int) -> tuple[li
         print(f"PPE {s['solver']}: {s['time_s'] * 1e3:.1f} ms, {s['iterations']} iterations, "
               f"{s['time_ratio_vs_taichi_cg']:.2f}x the in-kernel CG time, error {s['error_vs_direct_rel']:.1e}")
     exponent = scaling_exponent(rows)
-    print(f"time per step grows as N^{exponent:.2f}")
+    if np.isfinite(exponent):
+        print(f"time per step grows as N^{exponent:.2f}")
     for r in rows + others:
         r["scaling_exponent"] = exponent
     return rows, [write_csv(out_dir / "bench_mps.csv", rows + others),
