@@ -150,6 +150,43 @@ def test_floating_block_released_off_equilibrium_never_gains_energy(still_water_
     assert energy[t[after] > t[-1] - 0.3].mean() < tol.ENERGY_DECAY_FRACTION * energy[0]
 
 
+def test_the_overlap_drag_acts_on_the_flow_not_on_the_predictors_gravity():
+    """The overlap drag (docs/physics.md §7.4) on the water around the fixed submerged block of block_in_still_water,
+    applied by the coupling to velocities set by hand after one step. Water at rest after the predictor, u* = Δt g,
+    feels none: the step's pressure takes Δt g out again, and a drag on it acted in still water (it made resting
+    blocks creep, docs/validation/coupling.md §7f). A horizontal flow U on top of Δt g is dragged by the law: every
+    changed velocity is along a face normal n with |Δu| = |u_n| (1 − f(Δt K_b |u_n|)), u_n = U·n, f as
+    ``mps.porous.drag_factor``, and the reaction pushes the block downstream."""
+    scene = load_named_scene("block_in_still_water", ["time.stop=0.001"])
+    simulation, _ = run_in_memory(scene)
+    fluid, coupling = simulation.stage("fluid"), simulation.stage("fluid_blocks")
+    state, dt, k_drag = fluid.state, scene.time.dt, coupling.settings.drag_constant
+    x = state.x.to_numpy()
+    near = (np.abs(x[:, 0] - 0.12) < 0.06) & (np.abs(x[:, 1] - 0.15) < 0.04)  # the fixed block (0.08 x 0.04 m) and more
+    gravity_step = -fluid.settings.gravity * dt
+
+    def dragged(u):
+        state.v.from_numpy(np.tile([u, gravity_step], (state.count, 1)).astype(state.v.to_numpy().dtype))
+        coupling.apply(state, fluid.neighbors, dt)
+        return coupling.dv.to_numpy().astype(np.float64)[near], coupling.drag_force.to_numpy()[0]
+
+    dv, reaction = dragged(0.0)
+    assert np.count_nonzero(near) > 50  # the 0.12 x 0.08 m around the block: 12 x 8
+    assert np.all(dv == 0.0) and np.all(reaction == 0.0)
+    flow = 0.2  # [m/s]
+    dv, reaction = dragged(flow)
+    changed = np.linalg.norm(dv, axis=1) > 0.0
+    assert np.count_nonzero(changed) > 10
+    size = np.linalg.norm(dv[changed], axis=1)
+    normal = dv[changed] / size[:, None]
+    u_n = np.abs(flow * normal[:, 0])
+    a = dt * k_drag * u_n
+    expected = u_n * (1.0 - np.where(a > 0.5, 0.25 / np.maximum(a, 0.5), 1.0 - a))
+    np.testing.assert_allclose(size, expected, rtol=1e-9)
+    print(f"overlap drag: {np.count_nonzero(changed)} particles dragged, reaction {reaction} N/m")
+    assert reaction[0] > 0.0 and abs(reaction[1]) < 1e-9 * reaction[0]
+
+
 def test_seepage_through_a_permeable_duct_matches_the_drag_law():
     scene = load_named_scene("porous_channel")
     _, recorder = run_in_memory(scene)

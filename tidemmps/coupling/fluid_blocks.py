@@ -5,7 +5,8 @@ Water particles never see block particles in the MPS sums. Instead, every MPS st
 1. ``apply`` (an MPS body force, right after the predictor): a water particle within (l0 + d0)/2 of a block
    particle feels a quadratic drag on its velocity *normal* to the nearest block face, relative to that block
    particle, u_n ← f(Δt K_b |u_n|) u_n, K_b = ½ C_Db (1 − γ_b)/γ_b / d0 (eq. 20; f as ``mps.porous.drag_factor``,
-   stable for any Δt and exact in steady flow). The momentum
+   stable for any Δt and exact in steady flow). u_n is taken without the predictor's Δt g, which the same step's
+   pressure takes out again: a drag on it would act in still water (docs/physics.md §7.4). The momentum
    it removes is summed per block (its reaction, ``drag_force``, acts on the block in the consistent mode).
    Solid blocks (fixed, ``solid = true``: MPS walls) are skipped.
 2. ``advance`` (after the pressure solve): the band integral of the water pressure over each block's faces
@@ -104,8 +105,9 @@ class FluidBlockCoupling(Stage):
     def apply(self, state, neighbors, dt: float) -> None:
         s = self.settings
         d = self.blocks.fields
+        g = self.fluid.settings.gravity
         _apply_overlap_drag(state, d, self.blocks.cells, self, 0.5 * (s.fluid_spacing + s.block_spacing),
-                            s.drag_constant, s.density * s.fluid_spacing**2, dt)
+                            s.drag_constant, s.density * s.fluid_spacing**2, dt, g * dt)
 
     # --- 2. band pressure force, handed to the DEM as its held load ---------------------------------------
     def advance(self, dt: float, time: float) -> None:
@@ -179,7 +181,7 @@ def _visit_nearest_block_particle(cp: ti.template(), point, i, k, found):
 
 @ti.kernel
 def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.template(), cp: ti.template(),
-                        reach: float, k_drag: float, water_mass: float, dt: float):
+                        reach: float, k_drag: float, water_mass: float, dt: float, g_dt: float):
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for b in range(cp.block_count):
         cp.drag_force[b] = ti.Vector([0.0, 0.0])
@@ -204,7 +206,7 @@ def _apply_overlap_drag(state: ti.template(), d: ti.template(), cells: ti.templa
                     if gap < closest:
                         closest, normal = gap, cp.face_n[face]
                 n = rotate(normal, cs, sn)
-                u_n = (state.v[i] - d.v[nearest]).dot(n)
+                u_n = (state.v[i] + ti.Vector([0.0, g_dt]) - d.v[nearest]).dot(n)  # u* without its g dt
                 change = u_n * (drag_factor(dt * k_drag * ti.abs(u_n)) - 1.0)
                 dv = change * n
                 cp.dv[i] = dv
