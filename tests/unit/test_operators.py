@@ -61,10 +61,11 @@ def test_the_smooth_lattice_sum_is_the_area_integral_of_its_weight(radius):
 def enclosed_box_scene(gradient: str, *overrides: str):
     """A 40 × 40 water square closed by walls on all four sides: no free surface, every fluid particle full.
 
-    Zero gravity and zero compressibility: the prepare step moves nothing and A is the bare Laplacian.
+    Zero gravity and zero compressibility: the prepare step moves nothing and A is the bare Laplacian. The source
+    is KO96's density source with its weight, whatever the defaults, unless ``overrides`` set others.
     """
     return build_scene(
-        overrides=[f"mps.gradient={gradient}", *overrides],
+        overrides=[f"mps.gradient={gradient}", 'mps.source="density"', 'mps.source_weight="ko96"', *overrides],
         domain={"x_min": 0.0, "x_max": BOX, "z_min": 0.0, "z_max": BOX},
         physics={"gravity": 0.0},
         mps={"particle_spacing": SPACING, "compressibility": 0.0},

@@ -76,11 +76,12 @@ def _stencil_counts(cells: ti.template(), x: ti.template(), n: ti.i32, out: ti.t
 
 
 class Particles:
-    """The solver of the tank scene with jittered fluid, random u and p, its lists rebuilt; host copies."""
+    """The solver of the tank scene with jittered fluid, random u and p, its lists rebuilt; host copies. Its source
+    weight is KO96's whatever the default (the smooth cases switch it with ``smooth_source_weight``)."""
 
     def __init__(self):
         scene = build_scene(
-            overrides=[f"mps.collision_distance={COLLISION}"],
+            overrides=[f"mps.collision_distance={COLLISION}", 'mps.source_weight="ko96"'],
             domain={"x_min": 0.0, "x_max": 0.3, "z_min": 0.0, "z_max": 0.3}, mps={"particle_spacing": SPACING},
             fluid=[{"kind": "box", "x_min": 0.0, "x_max": 0.2, "z_min": 0.0, "z_max": 0.15}],
             wall=[{"kind": "polyline", "points": [[0.0, 0.3], [0.0, 0.0], [0.3, 0.0], [0.3, 0.3]]}])
