@@ -161,9 +161,12 @@ def test_the_overlap_drag_acts_on_the_flow_not_on_the_predictors_gravity():
     simulation, _ = run_in_memory(scene)
     fluid, coupling = simulation.stage("fluid"), simulation.stage("fluid_blocks")
     state, dt, k_drag = fluid.state, scene.time.dt, coupling.settings.drag_constant
+    block = next(b for b in scene.block if b.name == "submerged")
     x = state.x.to_numpy()
-    near = (np.abs(x[:, 0] - 0.12) < 0.06) & (np.abs(x[:, 1] - 0.15) < 0.04)  # the fixed block (0.08 x 0.04 m) and more
-    gravity_step = -fluid.settings.gravity * dt
+    margin = 2 * scene.mps.particle_spacing  # the block and two water spacings around it: 12 x 8 particles
+    near = ((np.abs(x[:, 0] - block.center[0]) < 0.5 * block.width + margin)
+            & (np.abs(x[:, 1] - block.center[1]) < 0.5 * block.height + margin))
+    gravity_step = -coupling.settings.gravity * dt
 
     def dragged(u):
         state.v.from_numpy(np.tile([u, gravity_step], (state.count, 1)).astype(state.v.to_numpy().dtype))
@@ -171,7 +174,7 @@ def test_the_overlap_drag_acts_on_the_flow_not_on_the_predictors_gravity():
         return coupling.dv.to_numpy().astype(np.float64)[near], coupling.drag_force.to_numpy()[0]
 
     dv, reaction = dragged(0.0)
-    assert np.count_nonzero(near) > 50  # the 0.12 x 0.08 m around the block: 12 x 8
+    assert np.count_nonzero(near) > 50
     assert np.all(dv == 0.0) and np.all(reaction == 0.0)
     flow = 0.2  # [m/s]
     dv, reaction = dragged(flow)

@@ -120,10 +120,11 @@ def test_damped_source_with_the_smooth_weight_meets_the_still_tank_criteria(scen
     ratios = assert_pressures_hydrostatic(scene, rec, tol.STILL_TANK_PRESSURE_REL)
     _, level = _after_settling(rec, "level")
     l0 = scene.mps.particle_spacing
-    assert abs(level.mean() - scene.fluid[0].z_max) < tol.STILL_TANK_LEVEL_L0 * l0
+    rise = level.mean() - scene.fluid[0].z_max
+    assert abs(rise) < tol.STILL_TANK_LEVEL_L0 * l0
     noise, ko96_noise = _bottom_noise(scene, rec), _bottom_noise(ko96_scene, ko96_rec)
     means = ", ".join(f"{name} {ratio:.4f}" for name, ratio in ratios.items())
-    print(f"damped T = 3 ms, smooth: {means} of ρ g depth, level {(level.mean() - scene.fluid[0].z_max) / l0:+.3f} l0,"
+    print(f"damped T = 3 ms, smooth: {means} of ρ g depth, level {rise / l0:+.3f} l0,"
           f" noise {noise:.4f} against KO96's {ko96_noise:.4f} ({ko96_noise / noise:.1f} times)")
     assert noise * tol.STILL_TANK_NOISE_RATIO < ko96_noise
     assert_water_still(scene, rec)

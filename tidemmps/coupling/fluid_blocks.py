@@ -105,9 +105,8 @@ class FluidBlockCoupling(Stage):
     def apply(self, state, neighbors, dt: float) -> None:
         s = self.settings
         d = self.blocks.fields
-        g = self.fluid.settings.gravity
         _apply_overlap_drag(state, d, self.blocks.cells, self, 0.5 * (s.fluid_spacing + s.block_spacing),
-                            s.drag_constant, s.density * s.fluid_spacing**2, dt, g * dt)
+                            s.drag_constant, s.density * s.fluid_spacing**2, dt, s.gravity * dt)
 
     # --- 2. band pressure force, handed to the DEM as its held load ---------------------------------------
     def advance(self, dt: float, time: float) -> None:
