@@ -208,31 +208,64 @@ def test_seepage_through_a_permeable_duct_matches_the_drag_law():
     assert abs(predicted / head_loss - 1.0) < tol.SEEPAGE_HEAD_LOSS_REL, (predicted, head_loss)
 
 
+def interior_cell_area(position, fluid_interior, surface, spacing):
+    """The mean Voronoi cell area, over l0², of the water particles in ``fluid_interior`` farther than r_e,n =
+    2.1 l0 from every particle in ``surface``, in the tessellation of all ``position`` (water and wall). A reading
+    of the positions alone: exactly 1 on the initial lattice, above 1 where the water spreads apart, whatever
+    number density the PPE's source holds at n0 (docs/validation/mps.md, ninth to eleventh passes). Cells over
+    2 l0² (up to 6 of ~570 in a frame, up to 8 l0²) border a void and are left out; fewer than 3 % may be."""
+    from scipy.spatial import Voronoi, cKDTree
+
+    deep = fluid_interior.copy()
+    if surface.any():
+        distance, _ = cKDTree(position[surface]).query(position[deep], k=1)
+        deep[np.flatnonzero(deep)[distance < 2.1 * spacing]] = False
+    tessellation = Voronoi(position)
+    areas = []
+    for i in np.flatnonzero(deep):
+        region = tessellation.regions[tessellation.point_region[i]]
+        if -1 in region or not region:  # unbounded: not a deep-interior cell after all
+            continue
+        x, z = tessellation.vertices[region].T
+        areas.append(0.5 * abs(np.dot(x, np.roll(z, 1)) - np.dot(z, np.roll(x, 1))))
+    areas = np.array(areas) / spacing**2
+    spacing_cells = areas[areas < 2.0]  # a larger cell borders a void (a pocket of air), not the water's spacing
+    assert len(spacing_cells) > 100 and len(areas) - len(spacing_cells) < 0.03 * len(areas), (len(areas), len(spacing_cells))
+    return spacing_cells.mean()
+
+
 def test_dam_break_flows_through_the_permeable_layer_and_keeps_its_volume():
+    """The water's volume per particle, read from the positions of the deep-interior water every 20 steps
+    (``interior_cell_area``), stays within POROUS_VOLUME_REL of l0² while the column runs through the mound. A
+    number-density reading (n0 over the mean n) cannot serve here: each reads the source that holds its own weight
+    at n0 as exact (docs/validation/mps.md, ninth pass)."""
+    from tidemmps.contract.kinds import FLUID, REMOVED
     from tidemmps.mps.operators import SURFACE
     from tidemmps.scene.build import build_simulation
 
     scene = load_named_scene("porous_dam_break", ["time.stop=1.0"])
     simulation = build_simulation(scene)
     fluid = simulation.stage("fluid")
-    n0 = fluid.const_n.n0
-    inside_counts, densities = [], []
+    l0 = scene.mps.particle_spacing
+    inside_counts, volumes = [], []
     while simulation.time < scene.time.stop - 1e-9:
         simulation.step()
         if simulation.iteration % 20 == 0:
             kind, flag = fluid.state.kind.to_numpy(), fluid.fields.flag.to_numpy()
-            interior = (kind == 0) & (flag != SURFACE)
-            densities.append(fluid.fields.number_density.to_numpy()[interior].mean())
+            present = kind != REMOVED  # a droplet over the far wall leaves the domain (domain.max_lost_fraction)
+            water, position = kind[present] == FLUID, fluid.state.x.to_numpy()[present]
+            on_surface = flag[present] == SURFACE
+            volumes.append(interior_cell_area(position, water & ~on_surface, water & on_surface, l0))
             inside_counts.append(fluid.mound.inside_mask().sum())
-    volume = n0 / np.array(densities)  # volume relative to the initial lattice, from the mean number density
-    print(f"porous dam break: volume {volume.min():.4f}-{volume.max():.4f} of the initial")
+    volume = np.array(volumes)
+    print(f"porous dam break: area per deep-interior particle {volume.min():.4f}-{volume.max():.4f} l0²")
     assert np.abs(volume - 1.0).max() < tol.POROUS_VOLUME_REL, (volume.min(), volume.max())
     host = fluid.state.to_host()
-    water = host["position"][host["kind"] == 0]
+    water = host["position"][host["kind"] == FLUID]
     mound_end = max(p[0] for p in scene.mound[0].points)
     assert (water[:, 0] > mound_end).sum() > 50  # water came out on the far side of the mound
     assert max(inside_counts) > min(inside_counts)  # and the mound took water in on the way
-    assert np.isfinite(host["velocity"]).all()
+    assert np.isfinite(host["velocity"][host["kind"] != REMOVED]).all()
 
 
 def test_dam_break_pushes_a_free_block_downstream_and_stays_stable():

@@ -7,16 +7,25 @@ from tests import tolerances as tol
 from tests.conftest import run_in_memory
 from tidemmps.scene import load_scene
 
-pytestmark = pytest.mark.slow  # 1 s of still water at l0 = 5 mm, three times (about 45 s)
+pytestmark = pytest.mark.slow  # 1 s of still water at l0 = 5 mm, three times (about 30 s)
 
 SETTLE = 0.5  # [s] discarded start: the column compresses under gravity and rings
 
 
 @pytest.fixture(scope="module")
 def tank(scene_path):
+    """The shipped tank with the default source (the damped one with the smooth weight, docs/physics.md §2.8-2.9)."""
     scene = load_scene(scene_path("hydrostatic_tank"))
     sim, rec = run_in_memory(scene)
     return scene, sim, rec
+
+
+@pytest.fixture(scope="module")
+def ko96_tank(scene_path):
+    """The same tank with the standard KO96 source (γ_r = 0.2, the KO96 weight): the noise reference."""
+    scene = load_scene(scene_path("hydrostatic_tank"), ['mps.source="density"'])
+    _, rec = run_in_memory(scene)
+    return scene, rec
 
 
 def _after_settling(rec, name):
@@ -102,21 +111,20 @@ def _bottom_noise(scene, rec):
     return p.std() / hydrostatic_pressure(scene, next(probe for probe in scene.probe if probe.name == "p_bottom"))
 
 
-def test_damped_source_with_the_smooth_weight_meets_the_still_tank_criteria(scene_path, tank):
-    """The critically damped source with the smooth density error (mps.source = "damped", T = 3 ms;
-    mps.source_weight = "smooth", docs/physics.md §2.8-2.9) at the shipped tank's Δt: issue 15's still-tank
+def test_the_default_source_meets_the_still_tank_criteria(tank, ko96_tank):
+    """The default source, critically damped with the smooth density error (mps.source = "damped", T = 3 ms;
+    mps.source_weight = "smooth", docs/physics.md §2.8-2.9), at the shipped tank's Δt: issue 15's still-tank
     criteria, the mean pressures within 1 % of ρ g depth, the level within 0.25 l0, and a bottom-pressure noise at
-    least 3 times below the KO96 source's at equal settings (the module's tank). Measured here: 1.001 and 1.000
-    ρ g depth, -0.05 l0, a noise of 0.0040 against KO96's 0.0250 (6.3 times); on an AMD EPYC machine's round-off
-    path 1.002 and 1.002, +0.00 l0, 0.0044 against 0.0251 (5.8 times). The 1.5-s sweep of
+    least 3 times below the KO96 source's at equal settings. Measured before it became the default: 1.001 and
+    1.000 ρ g depth, -0.05 l0, a noise of 0.0040 against KO96's 0.0250 (6.3 times); on an AMD EPYC machine's
+    round-off path 1.002 and 1.002, +0.00 l0, 0.0044 against 0.0251 (5.8 times). The 1.5-s sweep of
     docs/validation/mps.md (eighth pass) meets the same at every point of l0 = 5, 2.5 mm × three steps (5.3-150
     times); at T = 2 ms this point was 2.8 times, and without the two rules near the free surface the noise was 9
     times KO96's.
     """
-    ko96_scene, _, ko96_rec = tank
-    scene = load_scene(scene_path("hydrostatic_tank"), ['mps.source="damped"', "mps.density_oscillation_time=0.003",
-                                                         'mps.source_weight="smooth"'])
-    _, rec = run_in_memory(scene)
+    scene, _, rec = tank
+    ko96_scene, ko96_rec = ko96_tank
+    assert (scene.mps.source, ko96_scene.mps.source) == ("damped", "density")
     ratios = assert_pressures_hydrostatic(scene, rec, tol.STILL_TANK_PRESSURE_REL)
     _, level = _after_settling(rec, "level")
     l0 = scene.mps.particle_spacing
@@ -124,7 +132,17 @@ def test_damped_source_with_the_smooth_weight_meets_the_still_tank_criteria(scen
     assert abs(rise) < tol.STILL_TANK_LEVEL_L0 * l0
     noise, ko96_noise = _bottom_noise(scene, rec), _bottom_noise(ko96_scene, ko96_rec)
     means = ", ".join(f"{name} {ratio:.4f}" for name, ratio in ratios.items())
-    print(f"damped T = 3 ms, smooth: {means} of ρ g depth, level {rise / l0:+.3f} l0,"
+    print(f"default ({scene.mps.source}): {means} of ρ g depth, level {rise / l0:+.3f} l0,"
           f" noise {noise:.4f} against KO96's {ko96_noise:.4f} ({ko96_noise / noise:.1f} times)")
     assert noise * tol.STILL_TANK_NOISE_RATIO < ko96_noise
+    assert_water_still(scene, rec)
+
+
+def test_the_ko96_source_holds_the_still_water_at_the_shipped_step(ko96_tank):
+    """The standard KO96 source still meets the looser checks at the shipped tank's Δt (1 ms): mean pressures
+    within HYDROSTATIC_PRESSURE_REL, the level held, still water. It fails the still-tank criteria at smaller Δt
+    (docs/validation/mps.md), which is why it is not the default."""
+    scene, rec = ko96_tank
+    assert_pressures_hydrostatic(scene, rec, tol.HYDROSTATIC_PRESSURE_REL)
+    assert_level_held(scene, rec)
     assert_water_still(scene, rec)

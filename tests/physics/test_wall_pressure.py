@@ -2,10 +2,12 @@
 measured at sensor P1 on the far wall, through ``tidemmps run`` and ``tidemmps validate`` (issue 15): impact time
 within 0.05 t*, the plateau 3.3 < t* < 4.6 within 10 %, the secondary peak's time within 0.1 t*.
 
-The shipped KO96 source (γ_r = 0.2) meets none of the three (docs/validation/mps.md, "Issue 15, second pass"):
-the impact builds up too slowly and the plateau is 30-36 % low, so those assertions are strict xfails carrying
-the numbers (this run, 2 threads: +0.07 t*, -30 %, +0.64 t*; one thread: +0.19 t*, -36 %, +0.41 t* — the chaotic
-flow spreads round-off that far); the run itself, the record and the command's outputs are asserted.
+The default damped source (T = 3 ms, smooth weight) meets neither of the first two on any of eight round-off paths
+of this run (docs/validation/mps.md, eleventh pass): the impact comes +0.23 … +0.44 t* late and the plateau is 20-34 % low,
+so those two assertions are strict xfails carrying the numbers; the secondary peak's time is −0.09 … +0.68 t* off,
+within the bound on one path of eight (the default's, on this machine), so its xfail is not strict. KO96 (the
+default until 2026-12-24) read +0.07 … +0.19 t*, −30 … −36 % and +0.41 … +0.64 t* (second pass). The run itself,
+the record and the command's outputs are asserted.
 """
 
 import json
@@ -40,16 +42,19 @@ def test_the_run_keeps_its_water_and_validate_writes_its_files(validated):
     assert 0.2 < summary["model"]["plateau"] < 1.0 and summary["model"]["secondary_peak"] > summary["model"]["plateau"]
 
 
-@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the impact at P1 comes 0.07-0.19 t* late (l0 = H/30)")
+@pytest.mark.xfail(strict=True, reason="damped source, T = 3 ms: the impact at P1 comes 0.23-0.44 t* late on eight "
+                   "round-off paths (l0 = H/30)")
 def test_impact_time(validated):
     assert abs(validated[2]["impact_dt"]) <= 0.05
 
 
-@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the P1 plateau is 30-36 % low (l0 = H/30)")
+@pytest.mark.xfail(strict=True, reason="damped source, T = 3 ms: the P1 plateau is 20-34 % low on eight round-off "
+                   "paths (l0 = H/30)")
 def test_plateau(validated):
     assert abs(validated[2]["plateau_error"]) <= 0.10
 
 
-@pytest.mark.xfail(strict=True, reason="KO96 gamma_r = 0.2: the secondary peak comes 0.41-0.64 t* late (l0 = H/30)")
+@pytest.mark.xfail(strict=False, reason="damped source, T = 3 ms: the secondary peak is -0.09 ... +0.68 t* off on "
+                   "eight round-off paths, within 0.1 t* on one (l0 = H/30)")
 def test_secondary_peak_time(validated):
     assert abs(validated[2]["secondary_dt"]) <= 0.1

@@ -154,23 +154,25 @@ def test_a_full_disk_during_the_run_stops_with_one_line_and_keeps_the_frames(tmp
 
 
 def test_a_run_gone_bad_stops_at_once_keeping_its_last_frame_and_checkpoint_and_resumes_with_a_smaller_step(tmp_path):
-    # The still tank at 3 ms (gravity-wave number 0.84): stable for ~0.9 s, then its water speeds up.
+    # The still tank at 7 ms with its Courant cap raised to 1 (gravity-wave number 1.96; steps of 6.25 ms between
+    # the frames): stable for ~0.3 s, then its water speeds up.
     out = tmp_path / "run"
     bad = tidemmps("run", "hydrostatic_tank", "--out", out, "--threads", 1, "--quiet", *sets([
-        "time.dt=0.003", "output.interval=0.05", "output.rerun=false", "output.checkpoint_interval=0.15"]))
+        "time.dt=0.007", "time.courant=1.0", "output.interval=0.05", "output.rerun=false",
+        "output.checkpoint_interval=0.1"]))
     assert bad.returncode == 3
     (line,) = bad.stderr.strip().splitlines()
     assert "energy growth" in line and f"tidemmps run --resume {out}" in line and "the last checkpoint (t = " in line
     summary = json.loads((out / "run.json").read_text())
     assert summary["status"].startswith("failed: energy growth")
     kept = summary["checkpoint"]["time_s"]
-    assert 0 < kept < summary["sim_time_s"] < kept + 0.15
+    assert 0 < kept < summary["sim_time_s"] < kept + 0.1
     with h5py.File(out / "run.h5") as f:  # the last good frame
         assert summary["sim_time_s"] - 0.05 < f["time"][-1] <= summary["sim_time_s"]
         assert np.all(np.isfinite(f["particles/position"][-1]))
-    # From the kept checkpoint with a third of the step, the tank calms down and the run completes.
+    # From the kept checkpoint with a seventh of the step and the Courant cap back, the tank calms down and completes.
     again = tidemmps("run", "--resume", out, "--threads", 1, "--quiet", "--set", "time.dt=0.001",
-                    "--set", f"time.stop={kept + 0.2}")
+                    "--set", "time.courant=0.2", "--set", f"time.stop={kept + 0.2}")
     assert again.returncode == 0, again.stderr
     summary = json.loads((out / "run.json").read_text())
     assert summary["status"] == "completed" and summary["resumed_from_s"] == kept

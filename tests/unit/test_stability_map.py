@@ -28,12 +28,12 @@ def failed_run(out, scene, *overrides, precision="f64"):
 
 
 def test_a_time_step_past_the_gravity_wave_limit_is_warned_of_and_stops_the_run(tmp_path):
-    """dt sqrt(g H)/l0 = 0.84 (the still tank at 3 ms): check and run warn; the run then stops with the step's
-    advice, the gravity-wave number and time.dt. Which check stops it depends on the round-off path: with the SSOR
-    preconditioner the water speeds up past anything gravity can give (energy growth, step 182); with dilu it
-    splashes out over the tank's top at step 524 while still slower than that (docs/validation/stability_map.md)."""
-    message, stdout = failed_run(tmp_path / "run", TANK, "time.dt=0.003")
-    assert "warning: gravity-wave number dt_max sqrt(g H)/l0 = 0.84 is above 0.3" in stdout
+    """dt sqrt(g H)/l0 = 1.96 (the still tank at 7 ms, its Courant cap raised to 1): check and run warn; the run
+    then stops with the step's advice, the gravity-wave number and time.dt. Under the default damped source the
+    tank completes at 3-6 ms with the cap at 1, and up to 20 ms with the shipped cap of 0.2, which then holds the
+    step at about 4 ms; under KO96 it stopped on energy growth at 3 ms (docs/validation/stability_map.md)."""
+    message, stdout = failed_run(tmp_path / "run", TANK, "time.dt=0.007", "time.courant=1.0", "output.interval=0.05")
+    assert "warning: gravity-wave number dt_max sqrt(g H)/l0 = 1.96 is above 0.3" in stdout
     assert "energy growth" in message or "left the domain" in message, message
     assert "time.dt" in message and "gravity-wave number" in message
 

@@ -11,13 +11,15 @@ side (ρ/Δt) [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i], γ fix
 (ρ/(Δt τ)) (n* − n0)/n0 then moves the water by a Δt-independent velocity);
 or, with the critically damped density source (``damped``, docs/physics.md §2.8), right-hand side
 (ρ/Δt) [(1 − q)² (n*_i − n0)/(n0 Δt) − 2q(1 − q) ⟨∇·u*⟩_i], q = exp(−Δt/T): the density error then relaxes as a
-critically damped oscillator of time constant T whatever the step;
+critically damped oscillator of time constant T whatever the step; with the smooth weight, where its support is
+cut by the free surface (``operators.density_error``), without the divergence term (a splash pair 0.5 l0 apart,
+its singular divergence ~1/r³, otherwise took 30 ρ g H and threw both particles apart at 20 m/s);
 or, with the higher-order source (HS, Khayyer & Gotoh 2009) and its error compensation (ECS, Khayyer & Gotoh
 2011; docs/physics.md §2.2, §2.4), right-hand side (ρ/(n0 Δt)) [D*_i + |εᵏ_i| Dᵏ_i + |Dᵏ_i| εᵏ_i], where
 D = Dn/Dt (``operators.density_rate``, at r*, u* or at the start of the step) and εᵏ = (nᵏ − n0)/n0.
 Only the chosen source's terms run. In the density, mixed and damped sources (n* − n0)/n0 is the density error ε of
-``operators.source_deviation``: the KO96 weight's by default, or with ``mps.source_weight = "smooth"`` that of the
-bounded Wendland weight over re_l (docs/physics.md §2.9), which reads a disordered arrangement at its area.
+``operators.source_deviation``: the KO96 weight's, or with ``mps.source_weight = "smooth"`` (the default with the
+damped source) that of the bounded Wendland weight over re_l (docs/physics.md §2.9), which reads a disordered arrangement at its area.
 
 Surface neighbours enter with p_j = 0 (their coupling stays on the diagonal); dummy neighbours are dropped.
 Rows of surface and dummy particles are the identity with zero right-hand side, so vectors span all particles.
@@ -32,6 +34,7 @@ from tidemmps.mps.operators import (
     EXCLUDED,
     SURFACE,
     UNKNOWN,
+    density_error,
     density_rate,
     distance_within,
     divergence,
@@ -129,8 +132,11 @@ def source(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, dt):
                           - (1.0 - gamma) * divergence(state, nb, f, c, i))
     elif c.source == SOURCE_DAMPED:
         q = ti.exp(-dt / c.t_osc)
-        b = c.rho / dt * ((1.0 - q) ** 2 * source_deviation(state, nb, f, c, i) / dt
-                          - 2.0 * q * (1.0 - q) * divergence(state, nb, f, c, i))
+        error = density_error(state, nb, f, c, i)
+        damping = 2.0 * q * (1.0 - q)
+        if c.source_weight == 1 and error[1] == 0.0:
+            damping = 0.0  # near the free surface: the oscillator's density term alone (docs/physics.md §2.9)
+        b = c.rho / dt * ((1.0 - q) ** 2 * error[0] / dt - damping * divergence(state, nb, f, c, i))
     elif c.source == SOURCE_HS_ECS:
         error = (f.number_density_start[i] - c.n0_n) / c.n0_n
         rate = f.density_rate_start[i]

@@ -112,6 +112,20 @@ def on_free_surface(state: ti.template(), nb: ti.template(), f: ti.template(), c
 
 
 @ti.func
+def density_error(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """(ε_i, full_i): the density error of ``source_deviation`` and 1 where it is the smooth weight's, its support
+    full (n_s,i ≥ β n0_s), else 0 (the KO96 weight, or a support cut by the free surface)."""
+    deviation = (f.number_density[i] - c.n0_n) / c.n0_n
+    full = 0.0
+    if c.source_weight == 1:
+        n_s = smooth_density(state, nb, f, c, i)
+        if not smooth_support_cut(n_s, c):
+            deviation = n_s / c.n0_s - 1.0
+            full = 1.0
+    return ti.Vector([deviation, full])
+
+
+@ti.func
 def source_deviation(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """The density error ε_i of the PPE source: (n*_i − n0)/n0 with the KO96 weight (``c.source_weight`` 0); with
     the smooth weight of radius re_l (1), (n_s,i − n0_s)/n0_s where its support is full (n_s,i ≥ β n0_s; n0_s its
@@ -120,12 +134,7 @@ def source_deviation(state: ti.template(), nb: ti.template(), f: ti.template(), 
     so the PPE expands it until n* = n0; the smooth one reads its area. Cut by the surface, the smooth support
     would read the top rows as expanded (the second row of a lattice by 3.2 %, against 0.8 % for the KO96 weight of
     re_n), and the PPE would compress them."""
-    deviation = (f.number_density[i] - c.n0_n) / c.n0_n
-    if c.source_weight == 1:
-        n_s = smooth_density(state, nb, f, c, i)
-        if not smooth_support_cut(n_s, c):
-            deviation = n_s / c.n0_s - 1.0
-    return deviation
+    return density_error(state, nb, f, c, i)[0]
 
 
 @ti.func

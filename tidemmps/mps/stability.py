@@ -3,8 +3,9 @@
 import math
 
 # Δt √(g H)/l0 above which runs went unstable although their Courant number was near 0 (measured: unstable from
-# 0.56, the still tank at l0 = 2.5 mm and the dam break at L/80 with Δt = 1 ms; every stable run ≤ 0.28;
-# docs/validation/mps.md). ``tidemmps check`` warns above it; it is advice, not a limit the clock enforces.
+# 0.56 under the KO96 source, the still tank at l0 = 2.5 mm and the dam break at L/80 with Δt = 1 ms; every stable
+# run ≤ 0.28; the default damped source's still tank at 5 mm from 1.96, with time.courant raised to 1;
+# docs/validation/stability_map.md). ``tidemmps check`` warns above it; it is advice, not a limit the clock enforces.
 GRAVITY_WAVE_LIMIT = 0.3
 TIME_STEP_ADVICE = (f"lower time.dt (keep the gravity-wave number dt sqrt(g H)/l0 below {GRAVITY_WAVE_LIMIT}, "
                     "see tidemmps check) or time.courant")
@@ -21,7 +22,8 @@ def stability_warnings(wave: float, tolerance: float) -> list[str]:
     out = []
     if wave > GRAVITY_WAVE_LIMIT:
         out.append(f"gravity-wave number dt_max sqrt(g H)/l0 = {wave:.3g} is above {GRAVITY_WAVE_LIMIT}: runs went "
-                   "unstable from 0.56 on; lower time.dt (docs/validation/stability_map.md)")
+                   "unstable from 0.56 on with the KO96 source, from 1.96 with the damped one; lower time.dt "
+                   "(docs/validation/stability_map.md)")
     if tolerance > SOLVER_TOLERANCE_LIMIT:
         out.append(f"mps.solver_tolerance = {tolerance:g} is above {SOLVER_TOLERANCE_LIMIT:g}: the pressure is left "
                    "unsolved (the still tank's pressure noise was 0.21 rho g d at 0.1, 0.022 at 1e-6); tighten "

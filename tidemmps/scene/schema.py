@@ -48,6 +48,9 @@ __all__ = [
 SCHEMA_VERSION = 1
 # Relative slack on "inside the domain" so that a region drawn exactly on the boundary passes despite rounding.
 DOMAIN_TOLERANCE_REL = 1e-9
+# T [s] of the damped source when the scene leaves it unset: the one time constant that met issue 15's three
+# still-tank criteria at l0 = 5 and 2.5 mm and every Δt of the grid (docs/validation/mps.md, eighth pass).
+DAMPED_OSCILLATION_TIME = 0.003
 
 
 class DomainConfig(SceneModel):
@@ -157,11 +160,11 @@ class MPSConfig(SceneModel):
         0.2, gt=0, le=1, description="gamma_r multiplying the number-density source term [-] (0.2: Koshizuka-group teaching code; 1: KO96, noisier)."
     )
     source: Literal["density", "mixed", "hs_ecs", "damped"] = Field(
-        "density", description="PPE source: 'density' (KO96 number-density deviation times source_relaxation), "
-        "'mixed' (Tanaka & Masunaga 2010: velocity divergence plus density_weight times the deviation) or "
-        "'hs_ecs' (Khayyer & Gotoh: the analytic Dn/Dt of 2009 plus the error-compensating terms of 2011) or "
-        "'damped' (the density error relaxes as a critically damped oscillator of time constant "
-        "density_oscillation_time, whatever the step; docs/physics.md §2.8).")
+        "damped", description="PPE source: 'damped' (the density error relaxes as a critically damped oscillator of "
+        "time constant density_oscillation_time, whatever the step; docs/physics.md §2.8), 'density' (KO96 "
+        "number-density deviation times source_relaxation), 'mixed' (Tanaka & Masunaga 2010: velocity divergence "
+        "plus density_weight times the deviation) or 'hs_ecs' (Khayyer & Gotoh: the analytic Dn/Dt of 2009 plus the "
+        "error-compensating terms of 2011).")
     density_weight: float = Field(
         0.01, gt=0, le=1, description="gamma [-] of the mixed source: weight of the number-density deviation "
         "against the velocity divergence (Tanaka & Masunaga 2010 use 0.01-0.05).")
@@ -169,17 +172,18 @@ class MPSConfig(SceneModel):
         0.0, ge=0, description="tau [s] of the mixed source: above 0 its density weight is gamma = dt/tau at "
         "every step (at most 1), so that a density error relaxes over tau of simulated time whatever the step; "
         "0: the fixed density_weight (docs/physics.md §2.7).")
-    density_oscillation_time: float = Field(
-        0.0, ge=0, description="T [s]. With source = 'density' and T > 0 the relaxation is gamma_r = (dt/T)^2 at "
-        "every step (at most 1), so that the density error rings at the angular frequency 1/T whatever the step; "
-        "0: the fixed source_relaxation (docs/physics.md §1.4). With source = 'damped' (required > 0): the time "
-        "constant of the critically damped density relaxation (§2.8).")
-    source_weight: Literal["ko96", "smooth"] = Field(
-        "ko96", description="Weight of the number density in the density error of the 'density', 'mixed' and "
+    density_oscillation_time: float | None = Field(
+        None, ge=0, description="T [s]. With source = 'damped' (> 0): the time constant of the critically damped "
+        "density relaxation (§2.8); unset = 0.003 (the one T that met issue 15's still-tank criteria over l0 and dt, "
+        "docs/validation/mps.md). With source = 'density' and T > 0 the relaxation is gamma_r = (dt/T)^2 at every "
+        "step (at most 1), so that the density error rings at the angular frequency 1/T whatever the step; unset or "
+        "0: the fixed source_relaxation (docs/physics.md §1.4).")
+    source_weight: Literal["ko96", "smooth"] | None = Field(
+        None, description="Weight of the number density in the density error of the 'density', 'mixed' and "
         "'damped' sources: 'ko96' (r_e/r - 1 of radius_density, KO96) or 'smooth' (the Wendland C2 function of "
         "radius_laplacian, which reads a disordered arrangement at nearly its true area, where the free surface does "
         "not cut its support; a particle is then on the surface only when both densities read below "
-        "surface_threshold; docs/physics.md §2.9).")
+        "surface_threshold; docs/physics.md §2.9); unset = 'smooth' with source = 'damped', 'ko96' with the others.")
     gradient: Literal["ko96", "cmps"] = Field(
         "ko96", description="Pressure gradient: 'ko96' (KO98 p-hat form) or 'cmps' (Khayyer & Gotoh 2008; see docs/validation/mps.md)."
     )
@@ -197,9 +201,21 @@ class MPSConfig(SceneModel):
 
     @model_validator(mode="after")
     def _damped_source_has_a_time(self) -> MPSConfig:
-        if self.source == "damped" and self.density_oscillation_time <= 0:
+        if self.source == "damped" and self.density_oscillation_time is not None and self.density_oscillation_time <= 0:
             raise SceneValueError("mps.density_oscillation_time", "source = 'damped' needs its time constant T > 0 [s]")
         return self
+
+    @property
+    def effective_density_oscillation_time(self) -> float:
+        if self.density_oscillation_time is not None:
+            return self.density_oscillation_time
+        return DAMPED_OSCILLATION_TIME if self.source == "damped" else 0.0
+
+    @property
+    def effective_source_weight(self) -> str:
+        if self.source_weight is not None:
+            return self.source_weight
+        return "smooth" if self.source == "damped" else "ko96"
 
 
 class OutputConfig(SceneModel):

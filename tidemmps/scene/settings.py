@@ -46,7 +46,9 @@ def mps_settings(scene) -> MPSSettings:
     m = scene.mps
     _, total = wall_layer_counts(m.radius_density, m.radius_laplacian)
     return settings_from(MPSSettings, m, scene.physics, scene.time, bounds=bounds(scene),
-                         grid_margin=(total + 1) * m.particle_spacing)
+                         grid_margin=(total + 1) * m.particle_spacing,
+                         density_oscillation_time=m.effective_density_oscillation_time,
+                         source_weight=m.effective_source_weight)
 
 
 def contact_law(scene) -> ContactLaw:
