@@ -40,13 +40,13 @@ def test_front_position_matches_martin_moyce(record):
     assert record["front_max_error"] < tol.DAM_BREAK_FRONT_REL, record["front_error"]
 
 
-@pytest.mark.xfail(strict=True, reason="not reached, measured at L/40 (GC, SSOR-CG, frames every 2.5 ms): with the "
-                   "front's shift dT = 0.2 the column height error is 2.7-7.3 % for tau <= 1.84 but 10.6-20.1 % for "
-                   "tau = 2.0-2.7 (the model column drains too slowly late); unshifted 13.6 % while the front then "
-                   "errs by 22 %. The late height is sensitive to round-off-level changes of the steps (landing on "
-                   "5 ms frames instead gives 9.4 % unshifted, 16.5 % at dT = 0.2). No shift in 0-0.3 meets both in "
-                   "any of eight variants (L/80, dt, viscosity, mixed and HS + ECS sources, a longer tank; "
-                   "docs/validation/mps.md, tidemmps validate)")
+@pytest.mark.xfail(strict=True, reason="not reached, measured at L/40 with the default damped source (dilu-CG, frames "
+                   "every 2.5 ms): with the front's shift dT = 0.2 the column height error is 2.2-6.0 % for tau <= "
+                   "1.84 but 6.7-10.8 % for tau >= 2 (the model column drains too slowly late); unshifted 3.9 % "
+                   "while the front then errs by 20 %. KO96 (the default until 2026-12-24) read 11.0-17.5 % for "
+                   "tau >= 2 at dT = 0.2 and 9.4 % unshifted. No shift in 0-0.3 meets both in any variant tried (L/80, dt, "
+                   "viscosity, the mixed, HS + ECS and damped sources, a longer tank; docs/validation/mps.md, "
+                   "tidemmps validate)")
 def test_column_height_matches_martin_moyce(record):
     assert len(record["height_tau"]) >= 10
     assert record["height_max_error"] < tol.DAM_BREAK_HEIGHT_REL, record["height_error"]

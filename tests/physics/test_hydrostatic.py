@@ -115,9 +115,9 @@ def test_the_default_source_meets_the_still_tank_criteria(tank, ko96_tank):
     """The default source, critically damped with the smooth density error (mps.source = "damped", T = 3 ms;
     mps.source_weight = "smooth", docs/physics.md §2.8-2.9), at the shipped tank's Δt: issue 15's still-tank
     criteria, the mean pressures within 1 % of ρ g depth, the level within 0.25 l0, and a bottom-pressure noise at
-    least 3 times below the KO96 source's at equal settings. Measured before it became the default: 1.001 and
-    1.000 ρ g depth, -0.05 l0, a noise of 0.0040 against KO96's 0.0250 (6.3 times); on an AMD EPYC machine's
-    round-off path 1.002 and 1.002, +0.00 l0, 0.0044 against 0.0251 (5.8 times). The 1.5-s sweep of
+    least 3 times below the KO96 source's at equal settings. Measured as the default (2026-12-24, dilu, an AMD
+    EPYC machine): 1.001 and 1.001 ρ g depth, +0.00 l0, a noise of 0.0045 against KO96's 0.0261 (5.8 times);
+    before, on the SSOR path, 1.001 and 1.000, -0.05 l0, 0.0040 against 0.0250 (6.3 times). The 1.5-s sweep of
     docs/validation/mps.md (eighth pass) meets the same at every point of l0 = 5, 2.5 mm × three steps (5.3-150
     times); at T = 2 ms this point was 2.8 times, and without the two rules near the free surface the noise was 9
     times KO96's.

@@ -103,6 +103,7 @@ def test_check_prints_what_it_would_build():
     assert result.returncode == 0, result.stderr
     assert "1600 fluid" in result.stdout and "n0 = 6.5397" in result.stdout and "Courant" in result.stdout
     assert "gravity-wave number" in result.stdout and "WARNING" not in result.stdout
+    assert "damped source (T = 3 ms), smooth weight" in result.stdout  # the defaults that follow the source
 
 
 def test_check_warns_of_a_time_step_too_long_for_the_spacing():

@@ -13,7 +13,7 @@ from tidemmps.commands.sweep import CSV_NAME, parse_grid, point_id, sweep
 
 # A coarse, short still tank (400 particles, 0.55 s): the metrics read the 10 frames after the 0.5 s settling.
 BASE = ["mps.particle_spacing=0.01", "time.dt=2e-3", "time.stop=0.55", "output.interval=0.005"]
-GRID = {"mps.source": ["density", "mixed"]}
+GRID = {"mps.source": ["density", "damped"]}
 METRICS = ["still_pressure_bottom", "still_level", "wall_time_s"]
 
 
@@ -32,7 +32,7 @@ def first_sweep(tmp_path_factory):
 def test_every_point_is_a_row_with_its_metrics_and_resolved_settings(first_sweep):
     out, rows = first_sweep
     written = _rows(out)
-    assert [r["mps.source"] for r in written] == ["density", "mixed"]
+    assert [r["mps.source"] for r in written] == ["density", "damped"]
     for row in written:
         assert row["status"] == "completed" and row["exit_status"] == "0"
         assert row["point"] == point_id({"mps.source": row["mps.source"]}, BASE)
@@ -42,6 +42,9 @@ def test_every_point_is_a_row_with_its_metrics_and_resolved_settings(first_sweep
         assert 0.8 < float(row["still_pressure_bottom"]) < 1.2
         assert abs(float(row["still_level"])) < 2.0
         assert float(row["wall_time_s"]) > 0
+    # keys whose default follows the source are recorded with the value the run used
+    assert [(r["mps.density_oscillation_time"], r["mps.source_weight"]) for r in written] == [
+        ("0.0", "ko96"), ("0.003", "smooth")]
 
 
 def test_a_restart_reruns_only_the_missing_point_and_measures_a_new_metric_from_the_folders(first_sweep):

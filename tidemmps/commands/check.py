@@ -45,7 +45,12 @@ def print_fluid(info: dict) -> None:
     solver = info["pressure_solver"]
     if solver == "cg":
         solver += f" ({info['preconditioner']} preconditioner)"
-    print(f"  pressure solver {solver}, tolerance {info['solver_tolerance']:g}; {info['source']} source; "
+    source = f"{info['source']} source"
+    if info["source"] == "damped":
+        source += f" (T = {info['density_oscillation_time_s'] * 1e3:g} ms)"
+    if info["source"] != "hs_ecs":
+        source += f", {info['source_weight']} weight"
+    print(f"  pressure solver {solver}, tolerance {info['solver_tolerance']:g}; {source}; "
           f"gradient {info['gradient']}" + (" with the correction matrix" if info["gradient_correction"] else ""))
     for warning in info["warnings"]:
         print(f"  WARNING: {warning}")

@@ -114,7 +114,9 @@ def run_point(scene: str, overrides: list[str], run_dir: str, metrics: list[str]
 
 
 def resolved_settings(run_dir: Path) -> dict[str, object]:
-    """``table.key`` → value for every key of the resolved scene's single tables (not its arrays of tables)."""
+    """``table.key`` → value for every key of the resolved scene's single tables (not its arrays of tables); a key
+    left unset there (its default depends on another key, e.g. ``mps.density_oscillation_time``) is given the value
+    the run used, its table's ``effective_KEY``."""
     path = Path(run_dir) / "scene.resolved.toml"
     if not path.is_file():
         return {}
@@ -125,6 +127,12 @@ def resolved_settings(run_dir: Path) -> dict[str, object]:
             for key, value in content.items():
                 if not isinstance(value, (dict, list)):
                     flat[f"{table}.{key}"] = value
+    scene = load_scene(path)
+    for table in data:
+        model = getattr(scene, table, None)
+        for name in dir(type(model)):
+            if name.startswith("effective_") and isinstance(getattr(type(model), name), property):
+                flat.setdefault(f"{table}.{name.removeprefix('effective_')}", getattr(model, name))
     return flat
 
 
