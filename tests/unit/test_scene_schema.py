@@ -273,3 +273,22 @@ def test_bad_drain_names_key(tmp_path, drain, fragment):
     path = write_scene(tmp_path, MINIMAL)
     error = scene_error(path, (f"drain=[{drain}]",))
     assert error.key.startswith("drain[0]") and fragment in error.message, str(error)
+
+
+@pytest.mark.parametrize("overrides, expected", [
+    ([], ("damped", 0.003, "smooth")),  # the default source with the time constant and weight it was measured with
+    (['mps.source="density"'], ("density", 0.0, "ko96")),  # KO96 whole: the fixed gamma_r and its own weight
+    (['mps.source="mixed"'], ("mixed", 0.0, "ko96")),
+    (['mps.source="density"', "mps.density_oscillation_time=0.004"], ("density", 0.004, "ko96")),
+    (["mps.density_oscillation_time=0.002", 'mps.source_weight="ko96"'], ("damped", 0.002, "ko96")),
+])
+def test_the_source_s_time_constant_and_weight_follow_the_source_unless_set(overrides, expected):
+    from tidemmps.scene.settings import mps_settings
+
+    settings = mps_settings(scene_from_dict({}, overrides=overrides))
+    assert (settings.source, settings.density_oscillation_time, settings.source_weight) == expected
+
+
+def test_the_damped_source_refuses_a_time_constant_of_zero():
+    with pytest.raises(SceneError, match="mps.density_oscillation_time"):
+        scene_from_dict({}, overrides=["mps.density_oscillation_time=0"])

@@ -12,7 +12,7 @@ side (ρ/Δt) [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i], γ fix
 or, with the critically damped density source (``damped``, docs/physics.md §2.8), right-hand side
 (ρ/Δt) [(1 − q)² (n*_i − n0)/(n0 Δt) − 2q(1 − q) ⟨∇·u*⟩_i], q = exp(−Δt/T): the density error then relaxes as a
 critically damped oscillator of time constant T whatever the step; with the smooth weight, where its support is
-cut by the free surface (``operators.density_error``), without the divergence term (a splash pair 0.5 l0 apart,
+cut by the free surface (``operators.density_error_of``), without the divergence term (a splash pair 0.5 l0 apart,
 its singular divergence ~1/r³, otherwise took 30 ρ g H and threw both particles apart at 20 m/s);
 or, with the higher-order source (HS, Khayyer & Gotoh 2009) and its error compensation (ECS, Khayyer & Gotoh
 2011; docs/physics.md §2.2, §2.4), right-hand side (ρ/(n0 Δt)) [D*_i + |εᵏ_i| Dᵏ_i + |Dᵏ_i| εᵏ_i], where
@@ -34,13 +34,14 @@ from tidemmps.mps.operators import (
     EXCLUDED,
     SURFACE,
     UNKNOWN,
-    density_error,
+    density_error_of,
     density_rate,
     distance_within,
     divergence,
     fold_neighbors,
     number_density,
     on_free_surface,
+    smooth_weight,
     source_deviation,
     weight,
 )
@@ -84,7 +85,7 @@ def _stored(f: ti.template(), value):
 @runtime.float_types
 def _types() -> None:
     global RowSums
-    RowSums = ti.types.struct(diagonal=float, next=ti.i32)
+    RowSums = ti.types.struct(diagonal=float, next=ti.i32, smooth=float, divergence=float)
 
 
 @ti.func
@@ -96,10 +97,19 @@ def _entry(A: ti.template(), m, j, value):
 
 @ti.func
 def _visit_diagonal_and_upper(state: ti.template(), f: ti.template(), c, i, j, acc):
-    """acc = (diagonal, next entry): every non-dummy neighbour within re_l adds a w to the diagonal; an unknown
-    one with j > i also becomes the row's next entry while the row has room (up to the next row's start)."""
+    """acc = (diagonal, next entry, n_s, divergence sum): every non-dummy neighbour within re_l adds a w to the
+    diagonal; an unknown one with j > i also becomes the row's next entry while the row has room (up to the next
+    row's start). For the damped source every neighbour also adds its terms of ``operators.smooth_density`` and
+    ``operators.divergence`` (the same terms in the same order as theirs, in this visit instead of two more)."""
+    d = state.x[j] - state.x[i]
+    r = distance_within(d, c.re_l)  # re_l ≥ re_n: it is also r for the weight of re_n
+    if c.source == SOURCE_DAMPED:
+        acc.smooth += smooth_weight(r, c.re_l)
+        w_n = weight(r, c.re_n)
+        if w_n > 0.0:
+            acc.divergence += (state.v[j] - state.v[i]).dot(d) * w_n / d.dot(d)
     if state.kind[j] != DUMMY:
-        w = weight(distance_within(state.x[j] - state.x[i], c.re_l), c.re_l)
+        w = weight(r, c.re_l)
         if w > 0.0:
             value = c.lap_coef * w
             acc.diagonal += _stored(f, value)
@@ -123,8 +133,9 @@ def _visit_lower_entry(state: ti.template(), f: ti.template(), c, i, j, m):
 
 
 @ti.func
-def source(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, dt):
-    """The right-hand side b_i of the chosen source (module docstring)."""
+def source(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, dt, row):
+    """The right-hand side b_i of the chosen source (module docstring); the damped source reads its n_s and
+    divergence sum from the row's ``RowSums``."""
     b = 0.0
     if c.source == SOURCE_MIXED:
         gamma = c.gamma_m if c.tau_m <= 0.0 else ti.min(1.0, dt / c.tau_m)
@@ -132,11 +143,11 @@ def source(state: ti.template(), nb: ti.template(), f: ti.template(), c, i, dt):
                           - (1.0 - gamma) * divergence(state, nb, f, c, i))
     elif c.source == SOURCE_DAMPED:
         q = ti.exp(-dt / c.t_osc)
-        error = density_error(state, nb, f, c, i)
+        error = density_error_of(f.number_density[i], row.smooth, c)
         damping = 2.0 * q * (1.0 - q)
         if c.source_weight == 1 and error[1] == 0.0:
             damping = 0.0  # near the free surface: the oscillator's density term alone (docs/physics.md §2.9)
-        b = c.rho / dt * ((1.0 - q) ** 2 * error[0] / dt - damping * divergence(state, nb, f, c, i))
+        b = c.rho / dt * ((1.0 - q) ** 2 * error[0] / dt - damping * (2.0 / c.n0_n * row.divergence))
     elif c.source == SOURCE_HS_ECS:
         error = (f.number_density_start[i] - c.n0_n) / c.n0_n
         rate = f.density_rate_start[i]
@@ -155,8 +166,8 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
 
     Two passes: the row starts by a serial prefix sum that gives each unknown row room for every entry it can
     have (its neighbour count, at most the row capacity); then each row from two visits of its neighbour list, the
-    second with the list in cache: the diagonal with the entries j > i, then the entries j < i, each in neighbour
-    order (so the matrix does not depend on the thread count). A row ends at ``row_end``, its unused room after
+    second with the list in cache: the diagonal with the entries j > i (and the damped source's n_s and divergence
+    sum), then the entries j < i, each in neighbour order (so the matrix does not depend on the thread count). A row ends at ``row_end``, its unused room after
     it. Returns the unknown count.
     """
     c = f.const[None]
@@ -182,11 +193,12 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
         else:
             unknowns += 1
             row = fold_neighbors(nb, i, _visit_diagonal_and_upper, state, f, c,
-                                 RowSums(diagonal=c.alpha_c * c.rho / (dt * dt), next=start))
+                                 RowSums(diagonal=c.alpha_c * c.rho / (dt * dt), next=start, smooth=0.0,
+                                         divergence=0.0))
             A.diag[i] = row.diagonal
             A.upper_end[i] = row.next
             A.row_end[i] = fold_neighbors(nb, i, _visit_lower_entry, state, f, c, row.next)
-            A.rhs[i] = source(state, nb, f, c, i, dt)
+            A.rhs[i] = source(state, nb, f, c, i, dt, row)
     return unknowns
 
 

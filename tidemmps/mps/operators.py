@@ -112,17 +112,25 @@ def on_free_surface(state: ti.template(), nb: ti.template(), f: ti.template(), c
 
 
 @ti.func
-def density_error(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
-    """(ε_i, full_i): the density error of ``source_deviation`` and 1 where it is the smooth weight's, its support
-    full (n_s,i ≥ β n0_s), else 0 (the KO96 weight, or a support cut by the free surface)."""
-    deviation = (f.number_density[i] - c.n0_n) / c.n0_n
+def density_error_of(n, n_s, c):
+    """(ε, full) from a particle's KO96 number density n and, with the smooth weight, its smooth one n_s: the
+    density error of ``source_deviation`` and 1 where it is the smooth weight's, its support full (n_s ≥ β n0_s),
+    else 0 (the KO96 weight, or a support cut by the free surface)."""
+    deviation = (n - c.n0_n) / c.n0_n
     full = 0.0
+    if c.source_weight == 1 and not smooth_support_cut(n_s, c):
+        deviation = n_s / c.n0_s - 1.0
+        full = 1.0
+    return ti.Vector([deviation, full])
+
+
+@ti.func
+def density_error(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
+    """``density_error_of`` particle i (its n_s summed here, with the smooth weight only)."""
+    n_s = 0.0
     if c.source_weight == 1:
         n_s = smooth_density(state, nb, f, c, i)
-        if not smooth_support_cut(n_s, c):
-            deviation = n_s / c.n0_s - 1.0
-            full = 1.0
-    return ti.Vector([deviation, full])
+    return density_error_of(f.number_density[i], n_s, c)
 
 
 @ti.func
