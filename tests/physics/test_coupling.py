@@ -208,9 +208,9 @@ def test_seepage_through_a_permeable_duct_matches_the_drag_law():
     assert abs(predicted / head_loss - 1.0) < tol.SEEPAGE_HEAD_LOSS_REL, (predicted, head_loss)
 
 
-def interior_cell_area(position, fluid_interior, surface, spacing):
-    """The mean Voronoi cell area, over l0², of the water particles in ``fluid_interior`` farther than r_e,n =
-    2.1 l0 from every particle in ``surface``, in the tessellation of all ``position`` (water and wall). A reading
+def interior_cell_area(position, fluid_interior, surface, spacing, radius):
+    """The mean Voronoi cell area, over l0², of the water particles in ``fluid_interior`` farther than ``radius``
+    (r_e,n) from every particle in ``surface``, in the tessellation of all ``position`` (water and wall). A reading
     of the positions alone: exactly 1 on the initial lattice, above 1 where the water spreads apart, whatever
     number density the PPE's source holds at n0 (docs/validation/mps.md, ninth to eleventh passes). Cells over
     2 l0² (up to 6 of ~570 in a frame, up to 8 l0²) border a void and are left out; fewer than 3 % may be."""
@@ -219,7 +219,7 @@ def interior_cell_area(position, fluid_interior, surface, spacing):
     deep = fluid_interior.copy()
     if surface.any():
         distance, _ = cKDTree(position[surface]).query(position[deep], k=1)
-        deep[np.flatnonzero(deep)[distance < 2.1 * spacing]] = False
+        deep[np.flatnonzero(deep)[distance < radius]] = False
     tessellation = Voronoi(position)
     areas = []
     for i in np.flatnonzero(deep):
@@ -255,7 +255,8 @@ def test_dam_break_flows_through_the_permeable_layer_and_keeps_its_volume():
             present = kind != REMOVED  # a droplet over the far wall leaves the domain (domain.max_lost_fraction)
             water, position = kind[present] == FLUID, fluid.state.x.to_numpy()[present]
             on_surface = flag[present] == SURFACE
-            volumes.append(interior_cell_area(position, water & ~on_surface, water & on_surface, l0))
+            volumes.append(interior_cell_area(position, water & ~on_surface, water & on_surface, l0,
+                                              scene.mps.radius_density * l0))
             inside_counts.append(fluid.mound.inside_mask().sum())
     volume = np.array(volumes)
     print(f"porous dam break: area per deep-interior particle {volume.min():.4f}-{volume.max():.4f} l0²")

@@ -118,13 +118,15 @@ def test_the_default_source_meets_the_still_tank_criteria(tank, ko96_tank):
     least 3 times below the KO96 source's at equal settings. Measured as the default (2026-12-24, dilu, an AMD
     EPYC machine): 1.001 and 1.001 ρ g depth, +0.00 l0, a noise of 0.0045 against KO96's 0.0261 (5.8 times);
     before, on the SSOR path, 1.001 and 1.000, -0.05 l0, 0.0040 against 0.0250 (6.3 times). The 1.5-s sweep of
-    docs/validation/mps.md (eighth pass) meets the same at every point of l0 = 5, 2.5 mm × three steps (5.3-150
-    times); at T = 2 ms this point was 2.8 times, and without the two rules near the free surface the noise was 9
-    times KO96's.
+    docs/validation/mps.md (eleventh pass) meets the same at every point of l0 = 5, 2.5 mm × three steps (means
+    within 0.4 %, level within 0.06 l0, 5.8-199 times); at T = 2 ms this point was 2.8 times, and without the
+    first two rules of §2.9 near the free surface the noise was 9 times KO96's.
     """
     scene, _, rec = tank
     ko96_scene, ko96_rec = ko96_tank
-    assert (scene.mps.source, ko96_scene.mps.source) == ("damped", "density")
+    resolved = [(m.source, m.effective_density_oscillation_time, m.effective_source_weight)
+                for m in (scene.mps, ko96_scene.mps)]
+    assert resolved == [("damped", 0.003, "smooth"), ("density", 0.0, "ko96")]
     ratios = assert_pressures_hydrostatic(scene, rec, tol.STILL_TANK_PRESSURE_REL)
     _, level = _after_settling(rec, "level")
     l0 = scene.mps.particle_spacing

@@ -228,8 +228,8 @@ def test_a_dense_block_comes_to_rest_on_the_floor_that_carries_it(sinking):
     assert np.ptp(position[late, 1]) < 0.1 * l0  # and stays down
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13, measured: release to touch-down 0.655 s at l0 = 1 cm and 0.675 s at "
-                   "l0 = 5 mm against the drag-law 0.569 s (+15 %, +19 %); terminal speed 0.50 m/s against 0.61: the "
+@pytest.mark.xfail(strict=True, reason="issue 13, measured: release to touch-down 0.655 s at l0 = 1 cm (KO96 and the "
+                   "damped default alike) and 0.675 s at l0 = 5 mm (KO96) against the drag-law 0.569 s (+15 %, +19 %); terminal speed 0.50 m/s against 0.61: the "
                    "block of the 2008 model is porous and drags the water inside it along (effective C_D about 4 "
                    "against 2.7 for a solid rectangle); docs/validation/coupling.md")
 def test_a_dense_block_falls_as_fast_as_the_drag_law_says(sinking):

@@ -545,3 +545,51 @@ def test_the_damped_source_weights_the_density_and_the_divergence_as_derived():
     # both terms matter here
     assert np.abs(2 * q * (1 - q) * divergence_term).max() > 0.1 * np.abs((1 - q) ** 2 * density).max()
     np.testing.assert_allclose(damped, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("radii", [(2.1, 3.1), (3.1, 2.1)])  # (radius_density, radius_laplacian): the default, swapped
+def test_the_default_damped_source_with_the_smooth_weight_against_its_host_formula(radii):
+    """The default source (docs/physics.md §2.8-2.9) on a jittered, moving column with a free surface: b_i = (ρ/Δt)
+    [(1 − q)² ε_i/Δt − β_i ⟨∇·u*⟩_i], q = exp(−Δt/T), with ε_i = n_s,i/n0_s − 1 and β_i = 2q(1 − q) where the smooth
+    support is full (n_s,i ≥ β n0_s), and ε_i = (n*_i − n0)/n0 and β_i = 0 where the free surface cuts it. n_s and the
+    divergence are summed in the assembly's own visit of the neighbours (``kernels_ppe._visit_diagonal_and_upper``):
+    this restates them from their definitions over all particles, for either order of the two radii."""
+    radius_density, radius_laplacian = radii
+    scene = build_scene(
+        overrides=[f"mps.radius_density={radius_density}", f"mps.radius_laplacian={radius_laplacian}"],
+        domain={"x_min": 0.0, "x_max": 0.3, "z_min": 0.0, "z_max": 0.3}, mps={"particle_spacing": SPACING},
+        fluid=[{"kind": "box", "x_min": 0.0, "x_max": 0.2, "z_min": 0.0, "z_max": 0.15}],
+        wall=[{"kind": "polyline", "points": [[0.0, 0.3], [0.0, 0.0], [0.3, 0.0], [0.3, 0.3]]}])
+    solver = build_simulation(scene).stage("fluid")
+    assert (scene.mps.source, scene.mps.effective_source_weight) == ("damped", "smooth")
+    x = solver.state.x.to_numpy()
+    fluid = solver.state.kind.to_numpy() == FLUID
+    rng = np.random.default_rng(SEED)
+    x[fluid] += JITTER * SPACING * rng.uniform(-1.0, 1.0, (fluid.sum(), 2))
+    v = np.zeros_like(x)
+    v[fluid] = START_SPEED * rng.standard_normal((fluid.sum(), 2))
+    solver.state.x.from_numpy(x)
+    solver.state.v.from_numpy(v)
+    solver.prepare_pressure_system(DT)
+
+    c, s = solver.fields.const[None], solver.settings
+    x, v = solver.state.x.to_numpy(), solver.state.v.to_numpy()  # r*, u*
+    n_star = solver.fields.number_density.to_numpy()
+    i, j, d = pairs_within(x, c.re_l)
+    q_l = d / c.re_l
+    n_s = np.zeros(len(x))
+    np.add.at(n_s, i, (1 - q_l) ** 4 * (1 + 4 * q_l))
+    i, j, d = pairs_within(x, c.re_n)
+    divergence = np.zeros(len(x))
+    np.add.at(divergence, i, np.einsum("ij,ij->i", v[j] - v[i], x[j] - x[i]) * weight(d, c.re_n) / d**2)
+    divergence *= 2.0 / c.n0_n
+    full = n_s >= s.surface_threshold * c.n0_s
+    error = np.where(full, n_s / c.n0_s - 1.0, (n_star - c.n0_n) / c.n0_n)
+    q = math.exp(-DT / scene.mps.effective_density_oscillation_time)
+    damping = np.where(full, 2 * q * (1 - q), 0.0)
+    expected = DENSITY / DT * ((1 - q) ** 2 * error / DT - damping * divergence)
+
+    rows = solver.fields.flag.to_numpy() == UNKNOWN
+    assert (rows & full).sum() > 100 and (rows & ~full).sum() > 20  # both branches, in the bulk and below the surface
+    _, b = solver.assembled_system()
+    np.testing.assert_allclose(b[rows], expected[rows], rtol=0, atol=HOST_KERNEL_REL * np.abs(expected[rows]).max())

@@ -88,6 +88,9 @@ def test_resolved_toml_round_trips(tmp_path):
     assert again.model_dump() == scene.model_dump()
     assert resolved_toml(again).splitlines()[1:] == resolved_toml(scene).splitlines()[1:]
     assert "solver_tolerance = 1e-06" in resolved.read_text()
+    # a key whose default follows another stays unset (so it reads back the same) and says what it resolves to
+    assert "density_oscillation_time =" not in resolved.read_text()
+    assert "# density_oscillation_time unset: resolves to 0.003" in resolved.read_text()
 
 
 def test_empty_dict_is_a_valid_scene():

@@ -32,6 +32,7 @@ from pathlib import Path
 from tidemmps.commands.metrics import METRICS, measure
 from tidemmps.errors import SceneError
 from tidemmps.scene import load_scene, scene_path
+from tidemmps.scene.loader import effective_values
 
 CSV_NAME = "sweep.csv"
 FINISHED = ("completed", "stopped", "failed")  # a point whose run ended one of these ways is not rerun
@@ -127,12 +128,13 @@ def resolved_settings(run_dir: Path) -> dict[str, object]:
             for key, value in content.items():
                 if not isinstance(value, (dict, list)):
                     flat[f"{table}.{key}"] = value
-    scene = load_scene(path)
+    try:
+        scene = load_scene(path)
+    except SceneError:  # a folder of another version's scene: its keys as written
+        return flat
     for table in data:
-        model = getattr(scene, table, None)
-        for name in dir(type(model)):
-            if name.startswith("effective_") and isinstance(getattr(type(model), name), property):
-                flat.setdefault(f"{table}.{name.removeprefix('effective_')}", getattr(model, name))
+        for key, value in effective_values(getattr(scene, table, None)).items():
+            flat.setdefault(f"{table}.{key}", value)
     return flat
 
 

@@ -38,6 +38,7 @@ from tidemmps.mps.operators import (
     density_rate,
     distance_within,
     divergence,
+    divergence_term,
     fold_neighbors,
     number_density,
     on_free_surface,
@@ -102,12 +103,11 @@ def _visit_diagonal_and_upper(state: ti.template(), f: ti.template(), c, i, j, a
     row's start). For the damped source every neighbour also adds its terms of ``operators.smooth_density`` and
     ``operators.divergence`` (the same terms in the same order as theirs, in this visit instead of two more)."""
     d = state.x[j] - state.x[i]
-    r = distance_within(d, c.re_l)  # re_l ≥ re_n: it is also r for the weight of re_n
+    r = distance_within(d, ti.max(c.re_l, c.re_n))  # |d| within either radius; each weight tests its own
     if c.source == SOURCE_DAMPED:
-        acc.smooth += smooth_weight(r, c.re_l)
-        w_n = weight(r, c.re_n)
-        if w_n > 0.0:
-            acc.divergence += (state.v[j] - state.v[i]).dot(d) * w_n / d.dot(d)
+        if c.source_weight == 1:
+            acc.smooth += smooth_weight(r, c.re_l)
+        acc.divergence += divergence_term(state, i, j, d, r, c)
     if state.kind[j] != DUMMY:
         w = weight(r, c.re_l)
         if w > 0.0:

@@ -125,15 +125,6 @@ def density_error_of(n, n_s, c):
 
 
 @ti.func
-def density_error(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
-    """``density_error_of`` particle i (its n_s summed here, with the smooth weight only)."""
-    n_s = 0.0
-    if c.source_weight == 1:
-        n_s = smooth_density(state, nb, f, c, i)
-    return density_error_of(f.number_density[i], n_s, c)
-
-
-@ti.func
 def source_deviation(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """The density error ε_i of the PPE source: (n*_i − n0)/n0 with the KO96 weight (``c.source_weight`` 0); with
     the smooth weight of radius re_l (1), (n_s,i − n0_s)/n0_s where its support is full (n_s,i ≥ β n0_s; n0_s its
@@ -142,7 +133,10 @@ def source_deviation(state: ti.template(), nb: ti.template(), f: ti.template(), 
     so the PPE expands it until n* = n0; the smooth one reads its area. Cut by the surface, the smooth support
     would read the top rows as expanded (the second row of a lattice by 3.2 %, against 0.8 % for the KO96 weight of
     re_n), and the PPE would compress them."""
-    return density_error(state, nb, f, c, i)[0]
+    n_s = 0.0
+    if c.source_weight == 1:
+        n_s = smooth_density(state, nb, f, c, i)
+    return density_error_of(f.number_density[i], n_s, c)[0]
 
 
 @ti.func
@@ -163,12 +157,20 @@ def density_rate(state: ti.template(), nb: ti.template(), f: ti.template(), c, i
 
 # --- divergence and Laplacian -------------------------------------------------------------------------------------
 @ti.func
+def divergence_term(state: ti.template(), i, j, d, r, c):
+    """Neighbour j's term of the divergence sum, (u_j − u_i)·r_ij w(r_ij, re_n) / r_ij², with d = r_j − r_i and r
+    its ``distance_within`` a radius ≥ re_n (the assembly's visit shares it)."""
+    term = 0.0
+    w = weight(r, c.re_n)
+    if w > 0.0:
+        term = (state.v[j] - state.v[i]).dot(d) * w / d.dot(d)
+    return term
+
+
+@ti.func
 def _visit_divergence(state: ti.template(), f: ti.template(), c, i, j, acc):
     d = state.x[j] - state.x[i]
-    w = weight(distance_within(d, c.re_n), c.re_n)
-    if w > 0.0:
-        acc += (state.v[j] - state.v[i]).dot(d) * w / d.dot(d)
-    return acc
+    return acc + divergence_term(state, i, j, d, distance_within(d, c.re_n), c)
 
 
 @ti.func

@@ -26,7 +26,7 @@ def stability_warnings(wave: float, tolerance: float) -> list[str]:
                    "(docs/validation/stability_map.md)")
     if tolerance > SOLVER_TOLERANCE_LIMIT:
         out.append(f"mps.solver_tolerance = {tolerance:g} is above {SOLVER_TOLERANCE_LIMIT:g}: the pressure is left "
-                   "unsolved (the still tank's pressure noise was 0.21 rho g d at 0.1, 0.022 at 1e-6); tighten "
+                   "unsolved (the still tank's pressure noise under KO96 was 0.21 rho g d at 0.1, 0.022 at 1e-6); tighten "
                    "mps.solver_tolerance (docs/validation/stability_map.md)")
     return out
 

@@ -55,7 +55,10 @@ def scene_from_dict(data: dict[str, Any], source: str = "<dict>", overrides: Seq
 
 
 def resolved_toml(scene: Scene) -> str:
-    """The scene with every default filled in, as TOML text that ``load_scene`` reads back to an equal scene."""
+    """The scene with every default filled in, as TOML text that ``load_scene`` reads back to an equal scene. A key
+    whose default follows another key (``mps.density_oscillation_time`` follows ``mps.source``) stays unset, so
+    that the text reads back to the same scene; a comment under its table gives the value it resolves to (the
+    table's ``effective_KEY``)."""
     data = scene.model_dump(mode="python", exclude_none=True)
     lines = [f"# Resolved tidemmps scene (every default filled in), from {scene.source_path}"]
     tables = {key: value for key, value in data.items() if isinstance(value, dict)}
@@ -63,10 +66,20 @@ def resolved_toml(scene: Scene) -> str:
     lines += [f"{key} = {inline_toml(value)}" for key, value in data.items() if key not in tables and key not in arrays]
     for key, table in tables.items():
         lines += ["", f"[{key}]"] + [f"{name} = {inline_toml(value)}" for name, value in table.items()]
+        lines += [f"# {name} unset: resolves to {inline_toml(value)}" for name, value in effective_values(
+            getattr(scene, key)).items() if name not in table]
     for key, entries in arrays.items():
         for entry in entries:
             lines += ["", f"[[{key}]]"] + [f"{name} = {inline_toml(value)}" for name, value in entry.items()]
     return "\n".join(lines) + "\n"
+
+
+def effective_values(table) -> dict[str, Any]:
+    """``key`` → value of every ``effective_KEY`` property of a scene table: the value a key resolves to when the
+    scene leaves it unset (its default follows another key)."""
+    kind = type(table)
+    return {name.removeprefix("effective_"): getattr(table, name) for name in dir(kind)
+            if name.startswith("effective_") and isinstance(getattr(kind, name), property)}
 
 
 def write_resolved(scene: Scene, path: str | Path) -> Path:

@@ -138,7 +138,8 @@ class MPSConfig(SceneModel):
         3.1, gt=1, le=5, description="Influence radius for Laplacian, viscosity and PPE, r_e / l0 [-]."
     )
     surface_threshold: float = Field(
-        0.97, gt=0, lt=1, description="beta [-]: a particle is on the free surface if n* < beta n0."
+        0.97, gt=0, lt=1, description="beta [-]: a particle is on the free surface if n* < beta n0 (with the "
+        "smooth source weight, also n_s < beta n0_s)."
     )
     pressure_solver: Literal["cg", "jacobi"] = Field("cg", description="Pressure Poisson solver.")
     solver_tolerance: float = Field(
