@@ -2,8 +2,9 @@
 
 Per unit mass of water, F = −K |ū| ū with K = ½ C_Dm (1 − γ_m)/γ_m / l0 and ū the local mean velocity (Shepard
 average with W(r) = (1 − r/r_a)², r_a = 2.1 l0, over the particle itself and its fluid neighbours). It is applied
-after the predictor as u* ← f(a) u* with a = Δt K |ū| (``drag_factor``), and the predicted position follows the
-changed velocity:
+after the predictor to the flow w = u* − Δt g (the predictor's Δt g is no flow: the same step's pressure takes it
+out again) as w ← f(a) w with a = Δt K |w̄| (``drag_factor``), and the predicted position follows the changed
+velocity:
 
     f(a) = 1 − a for a ≤ ½,   f(a) = 1/(4a) beyond   (continuous, decreasing, always in (0, 1]).
 
@@ -53,7 +54,8 @@ def inside_polygon(x, vertex: ti.template(), begin: ti.i32, end: ti.i32) -> ti.i
 class MoundDrag:
     """The mounds of a scene as polygons on the device; ``apply`` is an MPS body force (after the predictor)."""
 
-    def __init__(self, polygons: list[np.ndarray], coefficients: list[float], spacing: float, particle_count: int):
+    def __init__(self, polygons: list[np.ndarray], coefficients: list[float], spacing: float, particle_count: int,
+                 gravity: float):
         counts = [len(p) for p in polygons]
         self.mound_count = len(polygons)
         self.vertex = ti.Vector.field(2, float, sum(counts))
@@ -66,9 +68,10 @@ class MoundDrag:
         self.begin.from_numpy(np.concatenate([[0], np.cumsum(counts)]).astype(np.int32))
         self.coefficient.from_numpy(np.asarray(coefficients, dtype))
         self.radius = MEAN_VELOCITY_RADIUS * spacing
+        self.gravity = gravity  # [m/s²], pointing to −z
 
     def apply(self, state, neighbors, dt: float) -> None:
-        _apply_mound_drag(state, neighbors, self, self.radius, dt)
+        _apply_mound_drag(state, neighbors, self, self.radius, dt, self.gravity * dt)
 
     def inside_mask(self) -> np.ndarray:
         """[count] bool, by particle slot (not id): inside a mound at the last application."""
@@ -94,7 +97,8 @@ def local_mean_velocity(state: ti.template(), nb: ti.template(), m: ti.template(
 
 
 @ti.kernel
-def _apply_mound_drag(state: ti.template(), nb: ti.template(), m: ti.template(), radius: float, dt: float):
+def _apply_mound_drag(state: ti.template(), nb: ti.template(), m: ti.template(), radius: float, dt: float,
+                      g_dt: float):
     for i in range(state.active[None]):
         m.dv[i] = ti.Vector([0.0, 0.0])
         m.inside[i] = 0
@@ -105,8 +109,9 @@ def _apply_mound_drag(state: ti.template(), nb: ti.template(), m: ti.template(),
                     m.inside[i] = mound + 1
                     k_drag = m.coefficient[mound]
             if k_drag > 0.0:
-                mean = local_mean_velocity(state, nb, m, radius, i)
-                m.dv[i] = state.v[i] * (drag_factor(dt * k_drag * mean.norm()) - 1.0)
+                without_g = ti.Vector([0.0, g_dt])  # u* less the predictor's Δt g, which the pressure takes out again
+                mean = local_mean_velocity(state, nb, m, radius, i) + without_g
+                m.dv[i] = (state.v[i] + without_g) * (drag_factor(dt * k_drag * mean.norm()) - 1.0)
     ti.loop_config(serialize=runtime.LIGHT_LOOPS_SERIAL)
     for i in range(state.active[None]):
         state.v[i] += m.dv[i]
