@@ -34,7 +34,8 @@ def _types() -> None:
         t_osc=float,     # T [s]: KO96's γ_r = (Δt/T)² when > 0; the damped source's time constant
         source_weight=ti.i32,  # the density error of the source: 0 KO96 weight, 1 smooth (operators.source_deviation)
         n0_s=float,      # lattice sum of the smooth weight of radius re_l [-]
-        coll_dist=float,  # collision distance [m]
+        coll_dist=float,  # collision distance of a fluid pair [m]
+        coll_dist_wall=float,  # of a fluid particle and a wall or dummy particle [m] (operators._visit_collision)
         coll_e=float,    # collision restitution [-]
         clip_negative=ti.i32,
         cmps=ti.i32,     # 1: Khayyer–Gotoh (2008) antisymmetric gradient; 0: Koshizuka et al. (1998)

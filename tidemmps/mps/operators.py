@@ -248,8 +248,9 @@ def pressure_gradient(sums, c, below_surface, min_determinant):
 @ti.func
 def _visit_collision(state: ti.template(), f: ti.template(), c, i, j, acc):
     d = state.x[j] - state.x[i]
-    r = distance_within(d, c.coll_dist)
-    if 0.0 < r < c.coll_dist:
+    reach = c.coll_dist if state.kind[j] == FLUID else c.coll_dist_wall
+    r = distance_within(d, reach)
+    if 0.0 < r < reach:
         n = d / r
         approach = (state.v[j] - state.v[i]).dot(n)
         if approach < 0.0:
@@ -260,6 +261,7 @@ def _visit_collision(state: ti.template(), f: ti.template(), c, i, j, acc):
 
 @ti.func
 def collision_impulse(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
-    """Δu_i of the inelastic collision model (docs/physics.md §1.6): for every neighbour closer than the collision
-    distance that approaches, (1+e)/2 (u_ij·n) n from a fluid partner, (1+e)(u_ij·n) n from a wall (infinite mass)."""
+    """Δu_i of the inelastic collision model (docs/physics.md §1.6): for every neighbour that approaches closer than
+    the collision distance (``c.coll_dist`` for a fluid partner, ``c.coll_dist_wall`` for a wall or dummy one),
+    (1+e)/2 (u_ij·n) n from a fluid partner, (1+e)(u_ij·n) n from a wall (infinite mass)."""
     return fold_neighbors(nb, i, _visit_collision, state, f, c, ti.Vector([0.0, 0.0]))

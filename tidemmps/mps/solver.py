@@ -34,6 +34,11 @@ from tidemmps.particles.state import ParticleReorder, ParticleState
 
 SKIN = 0.3  # Verlet skin [l0]: list radius re_l + SKIN·l0; larger means fewer rebuilds but longer loops
 ESCAPE_MARGIN = 0.5  # [l0] beyond the domain edge, where the first wall layer's centres lie
+# [l0] the least collision distance between a fluid particle and a wall or dummy particle: discs of l0/√2 about the
+# sites of a square wall lattice cover it, so no water particle passes between two wall particles uncollided. At
+# the 0.5 l0 of mps.collision_distance a particle exactly between two wall particles l0 apart is 0.5 l0 from each
+# and never collides: a free-surface sheet running into a wall at 2 m/s went through it (docs/physics.md §1.6).
+WALL_COLLISION_DISTANCE = 2.0 ** -0.5
 NEIGHBOR_CAPACITY = 96  # list slots per particle; ~36 are used on the lattice with re_l = 3.1 l0
 
 
@@ -103,6 +108,8 @@ class MPSSolver(Stage):
         c[None].tau_m, c[None].t_osc = s.density_relaxation_time, s.density_oscillation_time
         c[None].source_weight, c[None].n0_s = int(s.source_weight == "smooth"), cl.n0_smooth
         c[None].coll_dist = s.collision_distance * s.particle_spacing
+        c[None].coll_dist_wall = (max(s.collision_distance, WALL_COLLISION_DISTANCE) * s.particle_spacing
+                                  if s.collision_distance > 0.0 else 0.0)
         c[None].coll_e = s.collision_restitution
         c[None].clip_negative = int(s.clip_negative_pressure)
         c[None].cmps = int(s.gradient == "cmps")

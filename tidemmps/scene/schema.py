@@ -192,7 +192,9 @@ class MPSConfig(SceneModel):
         True, description="Multiply the pressure gradient by the correction matrix of Khayyer & Gotoh (2011), "
         "exact for linear pressure on disordered particles (below the free surface only).")
     collision_distance: float = Field(
-        0.5, ge=0, lt=1, description="Collision model distance as a fraction of l0 [-]; 0 disables it."
+        0.5, ge=0, lt=1, description="Collision model distance of two water particles as a fraction of l0 [-]; "
+        "a water and a wall particle collide within the larger of it and 1/sqrt(2) (docs/physics.md §1.6); 0 "
+        "disables both."
     )
     collision_restitution: float = Field(
         0.2, ge=0, le=1, description="Coefficient of restitution of the collision model [-]."
