@@ -155,7 +155,7 @@ def test_a_full_disk_during_the_run_stops_with_one_line_and_keeps_the_frames(tmp
 
 def test_a_run_gone_bad_stops_at_once_keeping_its_last_frame_and_checkpoint_and_resumes_with_a_smaller_step(tmp_path):
     # The still tank at 7 ms with its Courant cap raised to 1 (gravity-wave number 1.96; steps of 6.25 ms between
-    # the frames): stable for ~0.3 s, then its water speeds up.
+    # the frames): stable for ~0.4 s, then its water speeds up.
     out = tmp_path / "run"
     bad = tidemmps("run", "hydrostatic_tank", "--out", out, "--threads", 1, "--quiet", *sets([
         "time.dt=0.007", "time.courant=1.0", "output.interval=0.05", "output.rerun=false",
