@@ -77,10 +77,10 @@ FLOATING_DRAFT_REL = 0.05  # issue 4: equilibrium draft within 5 % of the block 
 SEEPAGE_HEAD_LOSS_REL = 0.10  # issue 4: head loss through the duct vs the drag law's integral
 # The porous dam break's water volume per particle, read from the positions alone (the mean Voronoi cell of the
 # deep-interior water over l0², exactly 1 on the initial lattice; test_coupling.interior_cell_area). The default
-# damped source reads up to +0.85 % on four round-off paths, the KO96 source +3.8 % (docs/validation/mps.md,
-# eleventh pass). Until issue 15 the reading was n0 over the mean singular n with a 1 % bound; that reading cannot
-# see the volume of a source that holds another weight at n0 (the KO96 source read 0.9971-1.0001 on it).
-POROUS_VOLUME_REL = 0.02
+# damped source reads up to +0.72 % on four round-off paths, the KO96 source +3.8 % (docs/validation/mps.md,
+# eleventh pass). Until issue 15 the reading was n0 over the mean singular n, with the same bound; that reading
+# cannot see the volume of a source that holds another weight at n0 (the KO96 source read 0.9971-1.0001 on it).
+POROUS_VOLUME_REL = 0.01
 # A floating block released in settled water (l0 = d0 = 5 mm, 16 x 8 particles per block): its mechanical energy
 # never exceeds the value at release (up to the pressure noise of the still water, a few percent of the release
 # energy), and it decays.

@@ -170,7 +170,7 @@ def test_the_overlap_drag_acts_on_the_flow_not_on_the_predictors_gravity():
 
     def dragged(u):
         state.v.from_numpy(np.tile([u, gravity_step], (state.count, 1)).astype(state.v.to_numpy().dtype))
-        coupling.apply(state, fluid.neighbors, dt)
+        coupling.apply(state, fluid.neighbors, dt, -gravity_step)
         return coupling.dv.to_numpy().astype(np.float64)[near], coupling.drag_force.to_numpy()[0]
 
     dv, reaction = dragged(0.0)

@@ -102,11 +102,11 @@ class FluidBlockCoupling(Stage):
                                     float(self.reach.to_numpy().max()) + settings.band_width, 1)
 
     # --- 1. overlap drag (an MPS body force) --------------------------------------------------------------
-    def apply(self, state, neighbors, dt: float) -> None:
+    def apply(self, state, neighbors, dt: float, gravity_step: float) -> None:
         s = self.settings
         d = self.blocks.fields
         _apply_overlap_drag(state, d, self.blocks.cells, self, 0.5 * (s.fluid_spacing + s.block_spacing),
-                            s.drag_constant, s.density * s.fluid_spacing**2, dt, s.gravity * dt)
+                            s.drag_constant, s.density * s.fluid_spacing**2, dt, gravity_step)
 
     # --- 2. band pressure force, handed to the DEM as its held load ---------------------------------------
     def advance(self, dt: float, time: float) -> None:

@@ -54,8 +54,7 @@ def inside_polygon(x, vertex: ti.template(), begin: ti.i32, end: ti.i32) -> ti.i
 class MoundDrag:
     """The mounds of a scene as polygons on the device; ``apply`` is an MPS body force (after the predictor)."""
 
-    def __init__(self, polygons: list[np.ndarray], coefficients: list[float], spacing: float, particle_count: int,
-                 gravity: float):
+    def __init__(self, polygons: list[np.ndarray], coefficients: list[float], spacing: float, particle_count: int):
         counts = [len(p) for p in polygons]
         self.mound_count = len(polygons)
         self.vertex = ti.Vector.field(2, float, sum(counts))
@@ -68,10 +67,9 @@ class MoundDrag:
         self.begin.from_numpy(np.concatenate([[0], np.cumsum(counts)]).astype(np.int32))
         self.coefficient.from_numpy(np.asarray(coefficients, dtype))
         self.radius = MEAN_VELOCITY_RADIUS * spacing
-        self.gravity = gravity  # [m/s²], pointing to −z
 
-    def apply(self, state, neighbors, dt: float) -> None:
-        _apply_mound_drag(state, neighbors, self, self.radius, dt, self.gravity * dt)
+    def apply(self, state, neighbors, dt: float, gravity_step: float) -> None:
+        _apply_mound_drag(state, neighbors, self, self.radius, dt, gravity_step)
 
     def inside_mask(self) -> np.ndarray:
         """[count] bool, by particle slot (not id): inside a mound at the last application."""

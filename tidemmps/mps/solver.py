@@ -51,8 +51,11 @@ class MPSSolver(Stage):
     """MPS fluid with static (and optionally moving) walls, the ``fluid`` stage. ``advance(dt)`` takes one
     semi-implicit step.
 
-    ``body_forces``: objects with ``apply(state, neighbors, dt)``, applied in order right after the predictor
-    (mound drag, the drag of blocks on overlapping water); each changes u* and moves r* with it.
+    ``body_forces``: objects with ``apply(state, neighbors, dt, gravity_step)``, applied in order right after the
+    predictor (mound drag, the drag of blocks on overlapping water); each changes u* and moves r* with it. A drag
+    acts on the flow u* + (0, ``gravity_step``), not on the predictor's Δt g (``gravity_step`` = g Δt [m/s], g
+    pointing to −z), which the same step's pressure takes out again: on it, a drag would act in still water
+    (docs/physics.md §4.3, §7.4).
     ``moving_walls``: ``mps.moving_wall.MovingWall`` groups of wall particles, moved at the start of each step.
     ``drains``: (x_min, x_max, z_min, z_max) boxes [m] that remove the water entering them; the water past the
     domain's sides is removed too, and more than ``max_lost_volume`` [m² per metre] of it stops the run (0: the
@@ -167,7 +170,7 @@ class MPSSolver(Stage):
             P.remember_start_density(st, nb, f)
         E.predict(st, nb, f, dt)
         for force in self.body_forces:
-            force.apply(st, nb, dt)
+            force.apply(st, nb, dt, s.gravity * dt)
         if s.collision_distance > 0.0:
             E.collide(st, nb, f, dt)
         self._ensure_neighbors()

@@ -81,7 +81,7 @@ def mound_drag(scene, particle_count: int):
     l0 = scene.mps.particle_spacing
     return MoundDrag([np.asarray(m.points, float) for m in scene.mound],
                      [mound_drag_coefficient(m.drag_coefficient, m.porosity, l0) for m in scene.mound],
-                     l0, particle_count, scene.physics.gravity)
+                     l0, particle_count)
 
 
 def build_stages(scene, particles: ParticleSet | None = None) -> list:

@@ -22,7 +22,8 @@ from tidemmps.scene.geometry import block_spacing
 
 def settings_from(cls, *tables, **derived):
     """An instance of the dataclass ``cls``: each field from ``derived`` if given there, else from the first table
-    that has a key of that name. A field found in neither is a programming error (``TypeError``)."""
+    that has a key of that name, as the table resolves it (its ``effective_KEY`` where it has one: a key whose
+    default follows another). A field found in neither is a programming error (``TypeError``)."""
     values = {}
     for field in dataclasses.fields(cls):
         if field.name in derived:
@@ -30,7 +31,7 @@ def settings_from(cls, *tables, **derived):
             continue
         for table in tables:
             if field.name in type(table).model_fields:
-                values[field.name] = getattr(table, field.name)
+                values[field.name] = getattr(table, f"effective_{field.name}", getattr(table, field.name))
                 break
         else:
             raise TypeError(f"{cls.__name__}.{field.name} is neither a scene key nor derived")
@@ -46,9 +47,7 @@ def mps_settings(scene) -> MPSSettings:
     m = scene.mps
     _, total = wall_layer_counts(m.radius_density, m.radius_laplacian)
     return settings_from(MPSSettings, m, scene.physics, scene.time, bounds=bounds(scene),
-                         grid_margin=(total + 1) * m.particle_spacing,
-                         density_oscillation_time=m.effective_density_oscillation_time,
-                         source_weight=m.effective_source_weight)
+                         grid_margin=(total + 1) * m.particle_spacing)
 
 
 def contact_law(scene) -> ContactLaw:
@@ -71,8 +70,7 @@ def coupling_settings(scene, block_names: list[str]) -> CouplingSettings:
     """``coupling.band_width`` is in fluid spacings (the band averages the water's pressure noise over that many
     particle layers): r_elb = band_width × l0."""
     c, l0 = scene.coupling, scene.mps.particle_spacing
-    return settings_from(CouplingSettings, c, scene.physics, band_width=c.band_width * l0,
-                         alpha_b=c.effective_alpha_b, drag_reaction=c.effective_drag_reaction, fluid_spacing=l0,
+    return settings_from(CouplingSettings, c, scene.physics, band_width=c.band_width * l0, fluid_spacing=l0,
                          block_spacing=block_spacing(scene),
                          highlight_block=block_names.index(c.highlight_block) if c.highlight_block else -1)
 
