@@ -2,17 +2,16 @@
 measured at sensor P1 on the far wall, through ``tidemmps run`` and ``tidemmps validate`` (issue 15): impact time
 within 0.05 t*, the plateau 3.3 < t* < 4.6 within 10 %, the secondary peak's time within 0.1 t*.
 
-The default damped source (T = 3 ms, smooth weight) meets neither of the first two on any of eight round-off paths
-of this run (docs/validation/mps.md, twelfth pass: the 9-mm sensor read over 2 l0): the impact comes +0.33 … +0.43
-t* late and the plateau is 23-32 % low, so those two assertions are strict xfails carrying the numbers. Finer
-lattices bring the plateau within 10 % (−6.7 % at H/90, −9.1 % at H/120) but leave the impact 0.33-0.37 t* late;
-an independent weakly compressible SPH run at H/320 (TrixiParticles.jl's reference record, the same sensor)
-reads +0.26 t* and −33 %. The secondary peak's time is
-−0.07 … +0.72 t* off, within the bound on one of the eight, so that test asserts the spread. KO96 (the default
-until 2026-12-24) read +0.07 … +0.19 t*, −30 … −36 % and +0.41 … +0.64 t* (second pass, over a 9-cm face). The
-run itself, the record and the command's outputs are asserted.
+The default damped source (T = 3 ms, smooth weight) meets none of the three on this run: on seven round-off paths
+(docs/validation/mps.md, thirteenth pass: the 9-mm sensor read over 2 l0, each frame the mean of the steps since
+the last) the impact comes +0.32 … +0.57 t* late, the plateau is 26-32 % low and the secondary peak −0.31 …
++0.72 t* off (within 0.1 t* on none). So the three assertions are strict xfails carrying the numbers. The plateau
+converges with l0 (−9 % on average over six paths at H/90, −6 … −12 %); the impact stays 0.36-0.44 t* late
+there, and an independent weakly compressible SPH run at H/320 (TrixiParticles.jl's reference record, the same
+sensor) reads +0.26 t* and −33 %. KO96 (the default until 2026-12-24) read +0.07 … +0.19 t*, −30 … −36 % and
++0.41 … +0.64 t* (second pass, over a 9-cm face). The run itself, the record and the command's outputs are
+asserted.
 """
-
 import json
 
 import pytest
@@ -45,21 +44,20 @@ def test_the_run_keeps_its_water_and_validate_writes_its_files(validated):
     assert 0.2 < summary["model"]["plateau"] < 1.0 and summary["model"]["secondary_peak"] > summary["model"]["plateau"]
 
 
-@pytest.mark.xfail(strict=True, reason="damped source, T = 3 ms: the impact at P1 comes 0.33-0.43 t* late on eight "
-                   "round-off paths (l0 = H/30; 0.33-0.37 at H/60-H/120; a WCSPH run at H/320 0.26)")
+@pytest.mark.xfail(strict=True, reason="damped source, T = 3 ms: the impact at P1 comes 0.32-0.57 t* late on seven "
+                   "round-off paths (l0 = H/30; 0.36-0.44 on six at H/90; a WCSPH run at H/320 0.26)")
 def test_impact_time(validated):
     assert abs(validated[2]["impact_dt"]) <= 0.05
 
 
-@pytest.mark.xfail(strict=True, reason="damped source, T = 3 ms: the P1 plateau is 23-32 % low on eight round-off "
-                   "paths (l0 = H/30; 16 % at H/60, 6.7 % at H/90, 9.1 % at H/120)")
+@pytest.mark.xfail(strict=True, reason="damped source, T = 3 ms: the P1 plateau is 26-32 % low on seven round-off "
+                   "paths (l0 = H/30; 6-12 % on six at H/90)")
 def test_plateau(validated):
     assert abs(validated[2]["plateau_error"]) <= 0.10
 
 
-def test_the_secondary_peak_comes_within_the_spread_of_its_round_off_paths(validated):
-    """Issue 15's bound is 0.1 t*. Under the default the secondary peak came −0.07 … +0.72 t* off on eight
-    round-off paths (docs/validation/mps.md, twelfth pass) and met the bound on one, so it is reported, not
-    asserted. Asserted: the peak is found and lies within that spread (a change that moves it outside is a change
-    of the model, not of the path)."""
-    assert -0.2 <= validated[2]["secondary_dt"] <= 0.8, validated[2]["secondary_dt"]
+@pytest.mark.xfail(strict=True, reason="damped source, T = 3 ms: the secondary peak at P1 comes -0.31 … +0.72 t* "
+                   "off on seven round-off paths (l0 = H/30), +0.72 on this one; its window holds several peaks of "
+                   "like size")
+def test_secondary_peak_time(validated):
+    assert abs(validated[2]["secondary_dt"]) <= 0.1

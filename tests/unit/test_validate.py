@@ -27,6 +27,7 @@ from tidemmps.diagnostics.validation import (
 )
 from tidemmps.errors import SceneError
 from tidemmps.scene import load_scene
+from tidemmps.scene.build import build_simulation
 
 L, G = 0.146, 9.81
 T_PER_S, TAU_PER_S = math.sqrt(2 * G / L), math.sqrt(G / L)
@@ -206,3 +207,23 @@ def test_a_sensor_face_smaller_than_a_spacing_is_read_over_two_spacings(scene_pa
     assert build_probe(wide, context).measure(snap)[0] == pytest.approx(490.0)
     off_wall = p1.model_copy(update={"x": 1.0})
     assert np.isnan(build_probe(off_wall, context).measure(snap)[0])
+
+
+@pytest.mark.parametrize("sampling", ["interval_mean", "instant"])
+def test_a_wall_pressure_frame_is_the_mean_of_the_steps_since_the_last_one(scene_path, sampling):
+    """The MARIN scene with P1 moved to the left wall, 0.3 m up, under the collapsing column: its reading changes
+    from step to step. A frame before any step reads that instant; after four steps an ``interval_mean`` frame reads
+    the mean of the four steps' readings, an ``instant`` one the last; the next frame starts a new mean."""
+    scene = load_scene(scene_path("marin_dam_break"), ["probe[0].x=0.0", "probe[0].z=0.3",
+                                                       f'probe[0].sampling="{sampling}"', "output.rerun=false"])
+    sim = build_simulation(scene)
+    fluid, probe = sim.stage("fluid"), next(p for p in sim.probes if p.name == "P1")
+    assert sim.snapshot().probes["P1"][0] == pytest.approx(probe.reading(fluid.particles()))
+    for _ in range(2):
+        readings = []
+        for _ in range(4):
+            sim.step()
+            readings.append(probe.reading(fluid.particles()))
+        assert np.ptp(readings) > 1e-3 * np.mean(readings) > 0  # the steps differ: the mean is not any one step
+        expected = np.mean(readings) if sampling == "interval_mean" else readings[-1]
+        assert sim.snapshot().probes["P1"][0] == pytest.approx(expected, rel=1e-12)

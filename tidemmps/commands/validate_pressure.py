@@ -4,7 +4,8 @@ The run's scene must be the MARIN tank (one column 2H long and H high at one end
 to 1 %) with a ``wall_pressure`` probe at sensor P1 (0.16 m above the floor for H = 0.6 m, scaled with H) and
 optionally at P2 (0.584 m). The probes' records (one value per output frame) are compared in t* = t √(g/H) and
 p* = p/(ρ g H), the model's after a centred running mean over 0.1 t* (the MPS pressure of a few wall particles
-is noisy from step to step; the measured curve is that of a transducer), on three features of P1 (issue 15):
+is noisy from step to step, and a frame's value is by default already its mean over the frame interval; the
+measured curve is that of a transducer), on three features of P1 (issue 15):
 
 - **impact**: the first time p* reaches 0.1 — bound: 0.05 t*;
 - **plateau**: the mean p* over 3.3 < t* < 4.6 — bound: 10 %;

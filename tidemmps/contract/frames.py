@@ -27,6 +27,16 @@ class ParticleFrame:
 
 
 @dataclass(frozen=True, eq=False)
+class StepParticles:
+    """The MPS particles after a step, in storage order (not id order; removed ones have their own kind): what an
+    observer of every step reads near a point. ``position`` [N, 2] m, ``pressure`` [N] Pa, ``kind`` [N]."""
+
+    position: np.ndarray
+    pressure: np.ndarray
+    kind: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class BlockState:
     """Every block's state at one frame, in ``RunInfo.blocks`` order (per unit width, SI).
 

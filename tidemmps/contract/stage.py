@@ -65,7 +65,9 @@ class Stage(abc.ABC):
         return {}
 
     def step_view(self) -> dict[str, object]:
-        """Host data the stage already holds after a step, for observers that run every step (event probes)."""
+        """What observers that run every step (``Probe.observes_steps``) may read after a step: host data the stage
+        already holds, or a call that copies device data on demand (made at most once a step, and only when an
+        observer asks)."""
         return {}
 
     def counts(self) -> dict[str, int]:

@@ -10,12 +10,13 @@ Particles are reordered by cell every ``reorder_interval`` steps for memory loca
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import taichi as ti
 
-from tidemmps.contract.frames import ParticleFrame
+from tidemmps.contract.frames import ParticleFrame, StepParticles
 from tidemmps.contract.kinds import KIND_NAMES
 from tidemmps.contract.particles import ParticleSet
 from tidemmps.contract.run_info import StatisticSpec
@@ -225,6 +226,16 @@ class MPSSolver(Stage):
 
     def frame(self) -> dict[str, object]:
         return {"particles": self.particles()}
+
+    def step_view(self) -> dict[str, object]:
+        """``particles``: a call returning this step's positions, pressures and kinds (``StepParticles``, storage
+        order), copied from the device on the first call."""
+        return {"particles": functools.cache(self._step_particles)}
+
+    def _step_particles(self) -> StepParticles:
+        st = self.state
+        return StepParticles(st.x.to_numpy().astype(np.float64), st.p.to_numpy().astype(np.float64),
+                             st.kind.to_numpy())
 
     def counts(self) -> dict[str, int]:
         kind = self.state.kind.to_numpy()

@@ -4,7 +4,7 @@ callbacks (output, progress, health, stop rules)."""
 from tidemmps.simulation.callbacks import (
     FrameOutput,
     HealthCheck,
-    ObserveEvents,
+    ObserveSteps,
     ProgressReport,
     RunSummary,
     StepStatistics,
@@ -14,7 +14,7 @@ from tidemmps.simulation.clock import Clock
 from tidemmps.simulation.schedules import IterationInterval, Schedule, TimeInterval, WallTimeInterval
 from tidemmps.simulation.simulation import Simulation
 
-__all__ = ["Clock", "FrameOutput", "HealthCheck", "IterationInterval", "ObserveEvents", "ProgressReport",
+__all__ = ["Clock", "FrameOutput", "HealthCheck", "IterationInterval", "ObserveSteps", "ProgressReport",
            "RunSummary", "Schedule", "Simulation", "StepStatistics", "TimeInterval", "WallTimeInterval",
            "WallTimeLimit", "add_output"]
 

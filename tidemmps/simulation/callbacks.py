@@ -1,4 +1,4 @@
-"""The things that run between steps, each on a schedule (``schedules.py``): the health check, per-step event
+"""The things that run between steps, each on a schedule (``schedules.py``): the health check, per-step
 observers, step statistics and output frames for a recorder, a run summary, progress on the console, and stop
 rules. A callback is a callable ``callback(sim)``; it may also have ``start(sim)`` (before the first step) and
 ``finish(status)`` (after the last).
@@ -32,8 +32,9 @@ class HealthCheck:
                 raise SimulationError(problem)
 
 
-class ObserveEvents:
-    """Hands every probe the stages' step views after each step (event probes log what they see)."""
+class ObserveSteps:
+    """Hands the probes that observe steps the stages' step views after each step (event probes log what they see,
+    a ``wall_pressure`` probe adds up its reading)."""
 
     def __init__(self, probes):
         self.probes = list(probes)

@@ -24,7 +24,7 @@ import numpy as np
 from tidemmps.contract.frames import Snapshot, StepStats
 from tidemmps.contract.run_info import StatisticSpec
 from tidemmps.contract.stage import Stage
-from tidemmps.simulation.callbacks import HealthCheck, ObserveEvents, RunSummary
+from tidemmps.simulation.callbacks import HealthCheck, ObserveSteps, RunSummary
 from tidemmps.simulation.clock import Clock
 from tidemmps.simulation.schedules import IterationInterval, Schedule
 
@@ -35,7 +35,7 @@ WHOLE_STEPS_TOLERANCE = 1e-9
 
 class Simulation:
     """A scene's stages and probes on one clock. ``stages`` in the order they advance; ``probes`` measure every
-    output frame (``snapshot``) and, for event probes, every step."""
+    output frame (``snapshot``) and, those that ``observes_steps`` (event probes, step means), every step."""
 
     def __init__(self, stages: list[Stage], clock: Clock, probes=()):
         names = [stage.name for stage in stages]
@@ -53,9 +53,9 @@ class Simulation:
         self.callbacks: list[tuple[Schedule, object]] = []
         self._started = False
         self.add_callback(HealthCheck(), IterationInterval(1))
-        watchers = [probe for probe in self.probes if probe.events]
+        watchers = [probe for probe in self.probes if probe.observes_steps]
         if watchers:
-            self.add_callback(ObserveEvents(watchers), IterationInterval(1))
+            self.add_callback(ObserveSteps(watchers), IterationInterval(1))
         self.summary = RunSummary(tuple(spec.name for spec in self.statistic_specs() if spec.summarize))
         self.add_callback(self.summary, IterationInterval(1))
 

@@ -61,14 +61,16 @@ class ProbeContext:
 
 
 class Probe:
-    """A measurement of every output frame (``measure``); event probes also ``observe_step``."""
+    """A measurement of every output frame (``measure``); event probes and probes that average over the steps
+    between frames also ``observe_step``."""
 
     Table: ClassVar[type[ProbeTable]]
     kind: ClassVar[str] = ""
     units: ClassVar[str] = ""
     components: ClassVar[tuple[str, ...]] = ("value",)
     component_units: ClassVar[tuple[str, ...]] = ()
-    events: ClassVar[bool] = False
+    events: ClassVar[bool] = False  # it logs events (``take_events``)
+    observes_steps: ClassVar[bool] = False  # ``observe_step`` runs after every step (event probes, step means)
 
     def __init__(self, name: str):
         self.name = name
@@ -83,7 +85,7 @@ class Probe:
         raise NotImplementedError
 
     def observe_step(self, time: float, view: dict[str, object]) -> None:
-        """Called after every step with the stages' step views (``Stage.step_view``); only event probes use it."""
+        """Called after every step with the stages' step views (``Stage.step_view``) when ``observes_steps``."""
 
     def take_events(self) -> list[Event]:
         """Events seen since the last call."""
@@ -115,4 +117,8 @@ class PointProbe(Probe):
 
     def near(self, snap: Snapshot) -> np.ndarray:
         """[N] bool: the particles within the radius."""
-        return np.linalg.norm(snap.particles.position - self.point, axis=1) < self.radius
+        return self.near_positions(snap.particles.position)
+
+    def near_positions(self, position: np.ndarray) -> np.ndarray:
+        """[N] bool: which of the positions [N, 2] lie within the radius."""
+        return np.linalg.norm(position - self.point, axis=1) < self.radius

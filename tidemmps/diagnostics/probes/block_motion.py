@@ -32,6 +32,7 @@ class BlockMotionProbe(Probe):
     blocks that have moved."""
 
     Table, kind, units, events = BlockMotionTable, "block_motion", "1", True
+    observes_steps = True
 
     def __init__(self, name, block_names, watched, initial_position, initial_angle, displacement, rotation):
         super().__init__(name)

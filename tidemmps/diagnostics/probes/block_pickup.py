@@ -51,6 +51,7 @@ class BlockPickupProbe(Probe):
     """Tracks every watched block's pose after each step and the water beside it at each frame."""
 
     Table, kind, units, events = BlockPickupTable, "block_pickup", "1", True
+    observes_steps = True
 
     def __init__(self, name, names, index, centers, angles, thickness, reach, density, spacing, water,
                  t: BlockPickupTable):
