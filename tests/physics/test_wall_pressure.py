@@ -6,12 +6,13 @@ The default damped source (T = 3 ms, smooth weight) meets none of the three on t
 (docs/validation/mps.md, thirteenth pass: the 9-mm sensor read over 2 l0, each frame the mean of the steps since
 the last) the impact comes +0.32 … +0.57 t* late, the plateau is 26-32 % low and the secondary peak −0.31 …
 +0.72 t* off (within 0.1 t* on none). So the three assertions are strict xfails carrying the numbers. The plateau
-converges with l0 (−9 % on average over six paths at H/90, −6 … −12 %); the impact stays 0.36-0.44 t* late
-there, and an independent weakly compressible SPH run at H/320 (TrixiParticles.jl's reference record, the same
-sensor) reads +0.26 t* and −33 %. KO96 (the default until 2026-12-24) read +0.07 … +0.19 t*, −30 … −36 % and
-+0.41 … +0.64 t* (second pass, over a 9-cm face). The run itself, the record and the command's outputs are
-asserted.
+converges with l0 (−9 % on average over six paths at H/90, −6 … −12 %; −2 … −4 % on two at H/120); the impact
+stays 0.36-0.44 t* late at H/90, and an independent weakly compressible SPH run at H/320 (TrixiParticles.jl's
+reference record, the same sensor) reads +0.26 t* and −33 %. KO96 (the default until 2026-12-24) read +0.07 …
++0.19 t*, −30 … −36 % and +0.41 … +0.64 t* (second pass, over a 9-cm face). The run itself, the record and the
+command's outputs are asserted.
 """
+
 import json
 
 import pytest
@@ -51,7 +52,7 @@ def test_impact_time(validated):
 
 
 @pytest.mark.xfail(strict=True, reason="damped source, T = 3 ms: the P1 plateau is 26-32 % low on seven round-off "
-                   "paths (l0 = H/30; 6-12 % on six at H/90)")
+                   "paths (l0 = H/30; 6-12 % on six at H/90, 2-4 % on two at H/120)")
 def test_plateau(validated):
     assert abs(validated[2]["plateau_error"]) <= 0.10
 
