@@ -227,3 +227,14 @@ def test_a_wall_pressure_frame_is_the_mean_of_the_steps_since_the_last_one(scene
         assert np.ptp(readings) > 1e-3 * np.mean(readings) > 0  # the steps differ: the mean is not any one step
         expected = np.mean(readings) if sampling == "interval_mean" else readings[-1]
         assert sim.snapshot().probes["P1"][0] == pytest.approx(expected, rel=1e-12)
+
+
+def test_validate_refuses_a_marin_record_that_ends_before_the_secondary_window(scene_path, tmp_path):
+    """A MARIN run stopped at t = 0.3 s (t* = 1.2, before the water reaches the far wall): exit 2, one line naming
+    the file, P1's record and the stop time that would reach t* = 6.6."""
+    run = tidemmps("run", scene_path("marin_dam_break"), "--out", tmp_path, "--quiet", "--set",
+                   "time.stop=0.3", "--set", "output.rerun=false")
+    assert run.returncode == 0, run.stderr
+    result = tidemmps("validate", tmp_path)
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert "run.h5" in result.stderr and "/probes/P1" in result.stderr and "time.stop >= 1.63 s" in result.stderr
