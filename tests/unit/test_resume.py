@@ -200,8 +200,9 @@ def test_a_resume_that_cannot_fit_its_files_is_one_line_exit_2_and_touches_nothi
 
 
 def test_a_checkpoint_of_another_version_is_refused_in_one_line(tmp_path):
-    """The version changes with what a step computes (CHANGELOG.md): a checkpoint written by another version is
-    refused (exit 2, one line naming both versions), so old kernels' state never continues under new ones."""
+    """The version changes with what a step computes or a run records (CHANGELOG.md): a checkpoint written by
+    another version is refused (exit 2, one line naming both versions), so old code's state never continues under
+    new code."""
     from tidemmps.simulation import checkpoint as checkpoints
     from tidemmps.version import __version__
 

@@ -54,7 +54,7 @@ def load_resume(run_dir: Path, overrides, threads: int, precision: str) -> tuple
                          "checkpoint is read by the tidemmps version that wrote it") from None
     if payload["package_version"] != __version__:
         raise SceneError(str(path), "--resume", f"written by tidemmps {payload['package_version']}, this is "
-                         f"{__version__}, whose steps compute otherwise (CHANGELOG.md): resume with that version, "
+                         f"{__version__}, whose steps or records differ (CHANGELOG.md): resume with that version, "
                          "or run the scene again")
     if payload["precision"] != precision:
         raise SceneError(str(path), "--precision", f"the run is {payload['precision']}: resume with --precision "

@@ -234,8 +234,8 @@ class MPSSolver(Stage):
 
     def _step_particles(self) -> StepParticles:
         st = self.state
-        return StepParticles(st.x.to_numpy().astype(np.float64), st.p.to_numpy().astype(np.float64),
-                             st.kind.to_numpy())
+        return StepParticles(st.x.to_numpy().astype(np.float64, copy=False),
+                             st.p.to_numpy().astype(np.float64, copy=False), st.kind.to_numpy())
 
     def counts(self) -> dict[str, int]:
         kind = self.state.kind.to_numpy()
