@@ -148,3 +148,49 @@ def test_the_ko96_source_holds_the_still_water_at_the_shipped_step(ko96_tank):
     assert_pressures_hydrostatic(scene, rec, tol.HYDROSTATIC_PRESSURE_REL)
     assert_level_held(scene, rec)
     assert_water_still(scene, rec)
+
+
+def _wall_pressure_ratios(scene, rec, faces) -> dict[str, float]:
+    """The time-mean pressure after settling of the wall particles on each face (name: mask of positions), over
+    ρ g depth at each particle's own height (below the Dirichlet line of ``hydrostatic_pressure``)."""
+    surface = scene.fluid[0].z_max - 0.5 * scene.mps.particle_spacing
+    rho_g = scene.physics.density * scene.physics.gravity
+    ratios = {name: [] for name in faces}
+    for frame in rec.frames:
+        if frame.time < SETTLE:
+            continue
+        particles = frame.particles
+        x, z = particles.position.T
+        for name, face in faces.items():
+            on = (particles.kind == 1) & face(x, z)
+            ratios[name].append(np.mean(particles.pressure[on] / (rho_g * (surface - z[on]))))
+    return {name: float(np.mean(values)) for name, values in ratios.items()}
+
+
+def test_mirrored_walls_hold_the_still_water_and_read_its_pressure(scene_path):
+    """``mps.wall_pressure = "mirrored"`` (docs/physics.md §1.5): no wall particle has a row of the pressure equation;
+    a fluid row reads its wall neighbours through the hydrostatic Neumann condition, and the walls' pressures are
+    extrapolated from the water after the solve. The water's probes read ρ g depth within HYDROSTATIC_PRESSURE_REL, the
+    level holds, and the wall particles of the floor's first layer and of the side walls' first layer between 10 and
+    90 % of the depth read ρ g depth at their own height within the same bound (measured 2026-12-24: 1.0026 and
+    1.0058; with solved walls 0.9983 and 1.0053). The wall rows and columns of the assembled matrix hold only the
+    diagonal."""
+    scene = load_scene(scene_path("hydrostatic_tank"), ['mps.wall_pressure="mirrored"'])
+    sim, rec = run_in_memory(scene)
+    solver = sim.stage("fluid")
+    matrix, rhs = solver.assembled_system()
+    wall = solver.state.kind.to_numpy()[:matrix.shape[0]] == 1
+    assert np.all(matrix.diagonal()[wall] == 1.0) and np.all(rhs[wall] == 0.0)
+    assert matrix[wall].nnz == matrix[:, wall].nnz == np.count_nonzero(wall)  # wall rows and columns: the diagonal
+    assert_pressures_hydrostatic(scene, rec, tol.HYDROSTATIC_PRESSURE_REL)
+    assert_level_held(scene, rec)
+    assert_water_still(scene, rec)
+    l0, depth = scene.mps.particle_spacing, scene.fluid[0].z_max
+    d = scene.domain
+    faces = {"floor": lambda x, z: (z > d.z_min - l0) & (z < d.z_min) & (x > d.x_min) & (x < d.x_max),
+             "sides": lambda x, z: (((x > d.x_min - l0) & (x < d.x_min)) | ((x > d.x_max) & (x < d.x_max + l0)))
+             & (z > 0.1 * depth) & (z < 0.9 * depth)}
+    ratios = _wall_pressure_ratios(scene, rec, faces)
+    print("mirrored walls, p / (ρ g depth):", ", ".join(f"{name} {ratio:.4f}" for name, ratio in ratios.items()))
+    for name, ratio in ratios.items():
+        assert abs(ratio - 1.0) < tol.HYDROSTATIC_PRESSURE_REL, (name, ratio)

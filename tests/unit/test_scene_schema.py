@@ -222,10 +222,12 @@ def test_a_probe_that_reads_the_water_needs_water():
         ("boussinesq.sponge_right=1.0", "boussinesq.sponge_right", "must be 0 with an [interface]"),
         ("interface.mode=both", "interface.mode", "must be 'two_way' or 'one_way'"),
         ("interface.exchange_interval=0", "interface.exchange_interval", "must be > 0"),
+        ("mps.wall_pressure=mirrored", "mps.wall_pressure", "needs fixed walls"),
     ],
 )
 def test_bad_interface_names_key(override, key, fragment):
-    """An interface outside either domain, a piston stroke that would leave the domain, a sponge at the open end:
+    """An interface outside either domain, a piston stroke that would leave the domain, a sponge at the open end,
+    mirrored wall pressure with the moving piston:
     one line naming the file and the key (``tidemmps run`` turns it into exit status 2 before writing anything)."""
     path = REPOSITORY / "scenes" / "coupled_wall.toml"
     assert_reported(scene_error(path, (override,)), path, key, fragment)

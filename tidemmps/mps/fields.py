@@ -40,6 +40,7 @@ def _types() -> None:
         clip_negative=ti.i32,
         cmps=ti.i32,     # 1: Khayyer–Gotoh (2008) antisymmetric gradient; 0: Koshizuka et al. (1998)
         gc=ti.i32,       # 1: gradient correction matrix (Khayyer & Gotoh 2011) for particles below the surface
+        mirror=ti.i32,   # 1: wall particles mirrored (Neumann in the PPE, extrapolated after it); 0: solved rows
     )
 
 
@@ -54,7 +55,7 @@ class MPSFields:
         self.number_density = ti.field(float, count)        # n* [-]
         self.number_density_start = ti.field(float, count)  # nᵏ at the start of the step [-] (HS + ECS source)
         self.density_rate_start = ti.field(float, count)    # (Dn/Dt)ᵏ at the start of the step [1/s] (HS + ECS)
-        self.flag = ti.field(ti.i32, count)                 # UNKNOWN / SURFACE / EXCLUDED
+        self.flag = ti.field(ti.i32, count)                 # UNKNOWN / SURFACE / EXCLUDED / MIRRORED
         self.dv = ti.Vector.field(2, float, count)          # velocity increment [m/s]
         self.p_min = ti.field(float, count)                 # p̂_i [Pa]
         self.x_build = ti.Vector.field(2, float, count)     # positions at the last neighbour build [m]

@@ -23,15 +23,20 @@ damped source) that of the bounded Wendland weight over re_l (docs/physics.md §
 
 Surface neighbours enter with p_j = 0 (their coupling stays on the diagonal); dummy neighbours are dropped.
 Rows of surface and dummy particles are the identity with zero right-hand side, so vectors span all particles.
+With ``mps.wall_pressure = "mirrored"`` wall rows are the identity too, and a wall neighbour j of a fluid row enters
+at p_j = p_i + ρ g·(r_j − r_i), the hydrostatic Neumann condition of a fixed wall (its term goes to the right-hand
+side); after the solve ``extrapolate_wall_pressure`` gives each wall particle the pressure the water around it
+implies (docs/physics.md §1.5).
 The system is solved by ``krylov.py``.
 """
 
 import taichi as ti
 
 from tidemmps import runtime
-from tidemmps.contract.kinds import DUMMY
+from tidemmps.contract.kinds import DUMMY, FLUID, WALL
 from tidemmps.mps.operators import (
     EXCLUDED,
+    MIRRORED,
     SURFACE,
     UNKNOWN,
     density_error_of,
@@ -62,6 +67,8 @@ def compute_number_density(state: ti.template(), nb: ti.template(), f: ti.templa
         f.number_density[i] = n
         if state.kind[i] == DUMMY:
             f.flag[i] = EXCLUDED
+        elif c.mirror and state.kind[i] == WALL:
+            f.flag[i] = MIRRORED
         elif on_free_surface(state, nb, f, c, i, n):
             f.flag[i] = SURFACE
         else:
@@ -87,7 +94,7 @@ def _stored(f: ti.template(), value):
 @runtime.float_types
 def _types() -> None:
     global RowSums
-    RowSums = ti.types.struct(diagonal=float, next=ti.i32, smooth=float, divergence=float)
+    RowSums = ti.types.struct(diagonal=float, next=ti.i32, smooth=float, divergence=float, neumann=float)
 
 
 @ti.func
@@ -99,9 +106,10 @@ def _entry(A: ti.template(), m, j, value):
 
 @ti.func
 def _visit_diagonal_and_upper(state: ti.template(), f: ti.template(), c, i, j, acc):
-    """acc = (diagonal, next entry, n_s, divergence sum): every non-dummy neighbour within re_l adds a w to the
-    diagonal; an unknown one with j > i also becomes the row's next entry while the row has room (up to the next
-    row's start). For the damped source every neighbour also adds its terms of ``operators.smooth_density`` and
+    """acc = (diagonal, next entry, n_s, divergence sum, Neumann term): every non-dummy neighbour within re_l adds a
+    w to the diagonal; an unknown one with j > i also becomes the row's next entry while the row has room (up to the
+    next row's start). A mirrored wall neighbour adds nothing to the matrix: its p_j = p_i + ρ g·r_ij (a hydrostatic
+    Neumann condition) moves its term a w_ij (p_i − p_j) to the right-hand side as a w_ij ρ g·r_ij. For the damped source every neighbour also adds its terms of ``operators.smooth_density`` and
     ``operators.divergence`` (the same terms in the same order as theirs, in this visit instead of two more)."""
     d = state.x[j] - state.x[i]
     r = distance_within(d, ti.max(c.re_l, c.re_n))  # |d| within either radius; each weight tests its own
@@ -113,11 +121,14 @@ def _visit_diagonal_and_upper(state: ti.template(), f: ti.template(), c, i, j, a
         w = weight(r, c.re_l)
         if w > 0.0:
             value = c.lap_coef * w
-            acc.diagonal += _stored(f, value)
-            if j > i and f.flag[j] == UNKNOWN and acc.next < f.system.row_start[i + 1]:
-                _entry(f.system, acc.next, j, value)
-                acc.next += 1
-                ti.atomic_max(f.system.bandwidth[None], j - i)
+            if f.flag[j] == MIRRORED:
+                acc.neumann += value * c.rho * c.gravity.dot(d)
+            else:
+                acc.diagonal += _stored(f, value)
+                if j > i and f.flag[j] == UNKNOWN and acc.next < f.system.row_start[i + 1]:
+                    _entry(f.system, acc.next, j, value)
+                    acc.next += 1
+                    ti.atomic_max(f.system.bandwidth[None], j - i)
     return acc
 
 
@@ -195,11 +206,11 @@ def assemble(state: ti.template(), nb: ti.template(), f: ti.template(), dt: floa
             unknowns += 1
             row = fold_neighbors(nb, i, _visit_diagonal_and_upper, state, f, c,
                                  RowSums(diagonal=c.alpha_c * c.rho / (dt * dt), next=start, smooth=0.0,
-                                         divergence=0.0))
+                                         divergence=0.0, neumann=0.0))
             A.diag[i] = row.diagonal
             A.upper_end[i] = row.next
             A.row_end[i] = fold_neighbors(nb, i, _visit_lower_entry, state, f, c, row.next)
-            A.rhs[i] = source(state, nb, f, c, i, dt, row)
+            A.rhs[i] = source(state, nb, f, c, i, dt, row) + row.neumann
     return unknowns
 
 
@@ -222,3 +233,33 @@ def publish_pressure(state: ti.template(), clip: ti.i32):
         if clip:
             p = ti.max(p, 0.0)
         state.p[i] = ti.cast(p, float)
+
+
+@ti.func
+def _visit_wall_extrapolation(state: ti.template(), f: ti.template(), c, i, j, acc):
+    """acc += w_s (p_j + ρ g·(r_i − r_j), 1) for a fluid neighbour j of wall particle i within re_n."""
+    if state.kind[j] == FLUID:
+        d = state.x[i] - state.x[j]
+        w = smooth_weight(distance_within(d, c.re_n), c.re_n)
+        if w > 0.0:
+            acc += w * ti.Vector([state.p[j] + c.rho * c.gravity.dot(d), 1.0])
+    return acc
+
+
+@ti.kernel
+def extrapolate_wall_pressure(state: ti.template(), nb: ti.template(), f: ti.template()):
+    """p_w = Σ_f w_s(r_wf) (p_f + ρ g·(r_w − r_f)) / Σ_f w_s(r_wf) for every mirrored wall particle w, over its fluid
+    neighbours f within re_n (the bounded weight of ``operators.smooth_weight``; surface water with its p = 0): the
+    pressure the water implies at the wall under the hydrostatic Neumann condition of the solve (the extrapolation of
+    Adami, Hu & Adams 2012 for a fixed wall). 0 without water near it; negative values clipped with
+    ``clip_negative_pressure``. Walls read only fluid pressures and write only their own: no race."""
+    c = f.const[None]
+    for i in range(state.active[None]):
+        if f.flag[i] == MIRRORED:
+            sums = fold_neighbors(nb, i, _visit_wall_extrapolation, state, f, c, ti.Vector([0.0, 0.0]))
+            p = 0.0
+            if sums[1] > 0.0:
+                p = sums[0] / sums[1]
+            if c.clip_negative:
+                p = ti.max(p, 0.0)
+            state.p[i] = p

@@ -9,7 +9,8 @@ kernels that compose them in ``tests/unit/test_operators.py``.
 
 Notation (docs/notation.md): ``re`` effective radius [m]; ``w`` the Koshizuka–Oka (1996) weight ``re/r − 1``;
 ``d = 2`` dimensions; surface flags ``UNKNOWN = 0`` (pressure solved), ``SURFACE = 1`` (Dirichlet p = 0),
-``EXCLUDED = 2`` (dummy: in the number density only).
+``EXCLUDED = 2`` (dummy: in the number density only), ``MIRRORED = 3`` (a wall particle under ``mps.wall_pressure =
+"mirrored"``: a Neumann neighbour of the pressure equation, its pressure extrapolated from the water after the solve).
 """
 
 import taichi as ti
@@ -17,7 +18,7 @@ import taichi as ti
 from tidemmps import runtime
 from tidemmps.contract.kinds import DUMMY, FLUID
 
-UNKNOWN, SURFACE, EXCLUDED = 0, 1, 2
+UNKNOWN, SURFACE, EXCLUDED, MIRRORED = 0, 1, 2, 3
 NEAR_BOUND = 1.000001  # distance_within takes the root below re² times this: loose enough for f32 and f64
 
 @runtime.float_types

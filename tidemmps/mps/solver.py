@@ -1,7 +1,8 @@
 """The semi-implicit MPS step (Koshizuka & Oka 1996) as a simulation stage, docs/physics.md §1.3:
 
     [nᵏ, (Dn/Dt)ᵏ for the HS + ECS source] → predict (viscosity + gravity) → body forces (mound, block drag)
-    → collide → number density n*, surface flags → PPE → correct (pressure gradient) → health
+    → collide → number density n*, surface flags → PPE → [mirrored walls: their pressure from the water]
+    → correct (pressure gradient) → health
 
 Neighbours come from a Verlet list of radius re_l + skin, rebuilt whenever a particle has moved more than half
 the skin since the last build (checked before each use), so every pair inside re_l is always listed.
@@ -68,6 +69,8 @@ class MPSSolver(Stage):
     def __init__(self, particles: ParticleSet, settings: MPSSettings, body_forces=(), moving_walls=(), drains=(),
                  max_lost_volume: float = 0.0):
         s = settings
+        if moving_walls and s.wall_pressure == "mirrored":
+            raise ValueError("mirrored wall pressure needs fixed walls: its Neumann condition has no wall acceleration")
         self.settings = s
         self.speed_limit = speed_limit(s.gravity, s.bounds)  # energy growth beyond it stops the run
         self.body_forces = list(body_forces)
@@ -118,6 +121,7 @@ class MPSSolver(Stage):
         c[None].clip_negative = int(s.clip_negative_pressure)
         c[None].cmps = int(s.gradient == "cmps")
         c[None].gc = int(s.gradient_correction)
+        c[None].mirror = int(s.wall_pressure == "mirrored")
 
     # --- neighbours -------------------------------------------------------------------------------------
     def _rebuild_neighbors(self, reorder: bool = False) -> None:
@@ -148,6 +152,8 @@ class MPSSolver(Stage):
         self.prepare_pressure_system(dt)
         self.last_solve = self.pressure_solver.solve(f.system, st.p_solve)  # warm-started from the previous solution
         P.publish_pressure(st, int(s.clip_negative_pressure))
+        if s.wall_pressure == "mirrored":
+            P.extrapolate_wall_pressure(st, nb, f)
         if s.gradient == "cmps":
             E.compute_minimum_pressure(st, nb, f)
         E.correct(st, nb, f, dt)

@@ -185,6 +185,11 @@ class MPSConfig(SceneModel):
         "radius_laplacian, which reads a disordered arrangement at nearly its true area, where the free surface does "
         "not cut its support; a particle is then on the surface only when both densities read below "
         "surface_threshold; docs/physics.md §2.9); unset = 'smooth' with source = 'damped', 'ko96' with the others.")
+    wall_pressure: Literal["solved", "mirrored"] = Field(
+        "solved", description="Pressure of the wall particles: 'solved' (each a row of the PPE, KO96) or "
+        "'mirrored' (no rows: a fluid particle's PPE reads each wall neighbour at its own pressure plus the "
+        "hydrostatic difference, a Neumann condition, and the walls' pressures are extrapolated from the water "
+        "after the solve; fixed walls only; docs/physics.md §1.5).")
     gradient: Literal["ko96", "cmps"] = Field(
         "ko96", description="Pressure gradient: 'ko96' (KO98 p-hat form) or 'cmps' (Khayyer & Gotoh 2008; see docs/validation/mps.md)."
     )
@@ -461,7 +466,8 @@ class Scene(SceneModel):
 
     def _check_interface(self, blocks: list[tuple[str, BlockShape]]) -> None:
         """The MPS water lies landward of x_I = boussinesq.x_max, the piston can travel its stroke inside the domain,
-        the interface end of the wave grid has no sponge, and the blocks lie landward of the piston's reach (seaward
+        the interface end of the wave grid has no sponge, the walls' pressure is solved (the piston is a moving wall),
+        and the blocks lie landward of the piston's reach (seaward
         of it there is no MPS water to move them, and the piston would run into them)."""
         waves, interface, domain = self.boussinesq, self.interface, self.domain
         x_i = waves.x_max
@@ -470,6 +476,9 @@ class Scene(SceneModel):
         if waves.sponge_right > 0.0:
             raise SceneValueError("boussinesq.sponge_right", "must be 0 with an [interface]: the right end of the "
                                   "wave grid is open to the MPS domain")
+        if self.mps.wall_pressure == "mirrored":
+            raise SceneValueError("mps.wall_pressure", "'mirrored' needs fixed walls, and the interface's piston "
+                                  "moves (the Neumann condition has no wall acceleration): use 'solved'")
         for index, region in enumerate(self.fluid):
             if min(x for x, _ in region.corners()) < x_i - 1e-9:
                 raise SceneValueError(f"fluid[{index}]", f"the MPS water must lie landward of the interface x_I = "
