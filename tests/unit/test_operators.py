@@ -46,6 +46,18 @@ def test_lattice_constants_match_the_physics_table(radius, neighbours, n0, lam_o
     assert 2 * 2 / (c.lam * c.n0) * l0**2 == pytest.approx(lap_coef_l0_sq, abs=PHYSICS_TABLE_ABS)
 
 
+@pytest.mark.parametrize("radius, unnormalised", [(2.1, 8.505), (3.1, 7.427), (4.0, 6.707)])
+def test_the_higher_order_laplacian_needs_its_lattice_normalisation(radius, unnormalised):
+    """Khayyer & Gotoh's (2010) Laplacian as published, (1/n0) Σ 3 r_e/r³ φ_ij, reads ∇²|r|² = 4 on the lattice as
+    8.505, 7.427 and 6.707 at r_e = 2.1, 3.1 and 4.0 l0 (docs/physics.md §2.3: sums of the lattice's 12, 28 and 44
+    neighbours, by hand); the normalised coefficient 2d / Σ r² w_L makes it 4, and KO96's rule gives its 2d/(λ n0)."""
+    l0 = 0.01
+    c = lattice_constants(radius, l0)
+    assert c.higher_order_moment / c.n0 == pytest.approx(unnormalised, abs=0.0005)
+    assert c.laplacian_coefficient("higher_order") * c.higher_order_moment == pytest.approx(4.0, rel=LATTICE_EXACT_REL)
+    assert c.laplacian_coefficient("ko96") == pytest.approx(4.0 / (c.lam * c.n0), rel=LATTICE_EXACT_REL)
+
+
 @pytest.mark.parametrize("radius", [3.1, 4.0])
 def test_the_smooth_lattice_sum_is_the_area_integral_of_its_weight(radius):
     """The lattice sum n0_s of the smooth source weight (mps.source_weight = "smooth"), with the particle's own
@@ -111,6 +123,16 @@ def ko96_box() -> Prepared:
     if "ko96" not in _prepared:
         _prepared["ko96"] = Prepared(enclosed_box_scene("ko96"))
     return _prepared["ko96"]
+
+
+@pytest.fixture(scope="module", params=["ko96", "higher_order"])
+def laplacian_box(request) -> Prepared:
+    """The box with each Laplacian (``mps.laplacian``): KO96's weight, or the higher-order one of Khayyer & Gotoh
+    (2010) with its lattice normalisation (docs/physics.md §2.3)."""
+    key = f"laplacian={request.param}"
+    if key not in _prepared:
+        _prepared[key] = Prepared(enclosed_box_scene("ko96", f'mps.laplacian="{request.param}"'))
+    return _prepared[key]
 
 
 def pairs_within(x: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -197,6 +219,24 @@ def test_full_rows_are_the_interior(ko96_box):
     assert np.all(row_count[rows] == ko96_box.solver.const_l.neighbours)
 
 
+def test_the_higher_order_laplacian_has_its_published_weight(laplacian_box):
+    """The off-diagonal entries of a full row are −a w(r) with w = r_e/r − 1 (KO96) or 3 r_e/r³ (Khayyer & Gotoh
+    2010), a = 2d / Σ r² w on the lattice: each entry over the row's nearest-neighbour entry follows the weight's
+    own ratio, and the diagonal is their sum."""
+    b = laplacian_box
+    higher = b.solver.settings.laplacian == "higher_order"
+    re = b.solver.const_l.re
+    row = full_laplacian_rows(b)[0]
+    start, end = b.A.indptr[row], b.A.indptr[row + 1]
+    columns, values = b.A.indices[start:end], b.A.data[start:end]
+    off = columns != row
+    r = np.linalg.norm(b.x[columns[off]] - b.x[row], axis=1)
+    w = 3.0 * re / r**3 if higher else re / r - 1.0
+    nearest = np.argmin(r)
+    np.testing.assert_allclose(values[off] / values[off][nearest], w / w[nearest], rtol=STORED_WEIGHT_REL)
+    np.testing.assert_allclose(-values[off].sum(), b.A.diagonal()[row], rtol=STORED_WEIGHT_REL)
+
+
 def test_full_rows_have_the_lattice_diagonal(ko96_box):
     """With α_c = 0 the diagonal is a Σ w = (2d/(λ n0)) n0 = 4/λ."""
     b = ko96_box
@@ -214,10 +254,11 @@ def test_full_rows_have_the_lattice_diagonal(ko96_box):
     ],
     ids=["x2+2z2+xz", "x2-z2", "linear"],
 )
-def test_laplacian_of_a_quadratic_is_exact_in_the_interior(ko96_box, field, laplacian):
+def test_laplacian_of_a_quadratic_is_exact_in_the_interior(laplacian_box, field, laplacian):
     """A is −⟨∇²⟩ on unknown rows (α_c = 0): (A p)_i = −∇²p exactly on the lattice for quadratic p, up to the
-    round-off of the f32-stored weights."""
-    b = ko96_box
+    round-off of the f32-stored weights; for the higher-order Laplacian through its lattice normalisation (without
+    it, 3 r_e/r³ over n0 reads 7.427 for ∇²|r|² = 4 at r_e = 3.1 l0)."""
+    b = laplacian_box
     rows = full_laplacian_rows(b)
     p = field(b.x[:, 0], b.x[:, 1])
     got = (b.A @ p)[rows]

@@ -21,7 +21,8 @@ def _types() -> None:
         re_l=float,      # radius of Laplacian / viscosity / PPE [m]
         n0_n=float,      # lattice number density for re_n [-]
         n0_l=float,      # lattice number density for re_l [-]
-        lap_coef=float,  # 2d / (λ n0_l) [1/m²]
+        lap_coef=float,  # 2d / (λ n0_l) [1/m²]; with the higher-order Laplacian 2d / Σ r² w_L [-]
+        hl=ti.i32,       # 1: the Laplacian's weight is the higher-order w_L = 3 r_e/r³ (Khayyer & Gotoh 2010)
         beta=float,      # free-surface threshold on n*/n0 [-]
         rho=float,       # water density [kg/m³]
         nu=float,        # kinematic viscosity [m²/s]

@@ -5,7 +5,8 @@ PPE row i (fluid or wall, not surface), Koshizuka & Oka (1996) with artificial c
 
     Σ_j a w_ij (p_i − p_j) + (α_c ρ/Δt²) p_i = γ_r (ρ/Δt²) (n*_i − n0)/n0,      a = 2d/(λ n0_l)
 
-γ_r fixed or (Δt/T)² (an oscillation time T: the density term ρ (n* − n0)/(n0 T²) is then Δt-independent,
+(with ``mps.laplacian = "higher_order"`` the weight is Khayyer & Gotoh's 3 r_e/r³ and a = 2d / Σ r² w on the
+lattice, ``operators.laplacian_weight``); γ_r fixed or (Δt/T)² (an oscillation time T: the density term ρ (n* − n0)/(n0 T²) is then Δt-independent,
 docs/physics.md §1.4); or, with the mixed source of Tanaka & Masunaga (2010) (docs/physics.md §2.7, n* in place of nᵏ), right-hand
 side (ρ/Δt) [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i], γ fixed or Δt/τ (a relaxation time τ: the density term
 (ρ/(Δt τ)) (n* − n0)/n0 then moves the water by a Δt-independent velocity);
@@ -46,11 +47,11 @@ from tidemmps.mps.operators import (
     divergence_of,
     divergence_term,
     fold_neighbors,
+    laplacian_weight,
     number_density,
     on_free_surface,
     smooth_weight,
     source_deviation,
-    weight,
 )
 
 SOURCE_DENSITY, SOURCE_MIXED, SOURCE_HS_ECS, SOURCE_DAMPED = 0, 1, 2, 3
@@ -118,7 +119,7 @@ def _visit_diagonal_and_upper(state: ti.template(), f: ti.template(), c, i, j, a
             acc.smooth += smooth_weight(r, c.re_l)
         acc.divergence += divergence_term(state, i, j, d, r, c)
     if state.kind[j] != DUMMY:
-        w = weight(r, c.re_l)
+        w = laplacian_weight(r, c)
         if w > 0.0:
             value = c.lap_coef * w
             if f.flag[j] == MIRRORED:
@@ -137,7 +138,7 @@ def _visit_lower_entry(state: ti.template(), f: ti.template(), c, i, j, m):
     """The row's next entry m for an unknown, non-dummy neighbour j < i within re_l, while the row has room;
     returns the next."""
     if j < i and state.kind[j] != DUMMY and f.flag[j] == UNKNOWN and m < f.system.row_start[i + 1]:
-        w = weight(distance_within(state.x[j] - state.x[i], c.re_l), c.re_l)
+        w = laplacian_weight(distance_within(state.x[j] - state.x[i], c.re_l), c)
         if w > 0.0:
             _entry(f.system, m, j, c.lap_coef * w)
             m += 1

@@ -62,6 +62,20 @@ def smooth_weight(r, h):
 
 
 @ti.func
+def laplacian_weight(r, c):
+    """The Laplacian's weight of a neighbour at r (the PPE's and the viscous term's, scaled by ``c.lap_coef``):
+    KO96's w(r, re_l), or with the higher-order Laplacian (``c.hl``, Khayyer & Gotoh 2010) ∂²w/∂r² + (1/r) ∂w/∂r
+    = 3 re_l/r³ for 0 < r < re_l, else 0 (docs/physics.md §2.3)."""
+    w = 0.0
+    if c.hl:
+        if 0.0 < r < c.re_l:
+            w = 3.0 * c.re_l / (r * r * r)
+    else:
+        w = weight(r, c.re_l)
+    return w
+
+
+@ti.func
 def fold_neighbors(nb: ti.template(), i, visit: ti.template(), state: ti.template(), f: ti.template(), c, acc):
     """acc ← visit(state, f, c, i, j, acc) for every j in the neighbour list of i, in list order."""
     for k in range(nb.neighbor_count[i]):
@@ -189,12 +203,13 @@ def divergence(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
 @ti.func
 def _visit_velocity_laplacian(state: ti.template(), f: ti.template(), c, i, j, acc):
     r = distance_within(state.x[j] - state.x[i], c.re_l)
-    return acc + (state.v[j] - state.v[i]) * weight(r, c.re_l)
+    return acc + (state.v[j] - state.v[i]) * laplacian_weight(r, c)
 
 
 @ti.func
 def velocity_laplacian_sum(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
-    """Σ_j (u_j − u_i) w(r_ij, re_l) over all neighbours: the Laplacian ⟨∇²u⟩_i is ``c.lap_coef`` = 2d/(λ n0) times
+    """Σ_j (u_j − u_i) w(r_ij, re_l) over all neighbours (w the ``laplacian_weight``): the Laplacian ⟨∇²u⟩_i is
+    ``c.lap_coef`` (2d/(λ n0) for KO96's weight) times
     this (docs/physics.md §1.2)."""
     return fold_neighbors(nb, i, _visit_velocity_laplacian, state, f, c, ti.Vector([0.0, 0.0]))
 

@@ -32,6 +32,7 @@ class MPSSettings:
     density_relaxation_time: float  # τ: γ = Δt/τ when > 0 [s]
     density_oscillation_time: float  # T: γ_r = (Δt/T)² when > 0 [s]
     source_weight: str       # the weight of the source's density error: "ko96" (re_n) or "smooth" (re_l)
+    laplacian: str           # "ko96" (KO96 weight, λ) or "higher_order" (Khayyer & Gotoh 2010, normalised)
     wall_pressure: str       # "solved" (wall rows in the PPE) or "mirrored" (Neumann, extrapolated after the solve)
     gradient: str            # "ko96" or "cmps"
     gradient_correction: bool

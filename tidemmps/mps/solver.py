@@ -106,7 +106,8 @@ class MPSSolver(Stage):
         c[None].l0 = s.particle_spacing
         c[None].re_n, c[None].re_l = cn.re, cl.re
         c[None].n0_n, c[None].n0_l = cn.n0, cl.n0
-        c[None].lap_coef = 2 * 2 / (cl.lam * cl.n0)
+        c[None].lap_coef = cl.laplacian_coefficient(s.laplacian)
+        c[None].hl = int(s.laplacian == "higher_order")
         c[None].beta = s.surface_threshold
         c[None].rho, c[None].nu = s.density, s.viscosity
         c[None].gravity = ti.Vector([0.0, -s.gravity])

@@ -185,6 +185,10 @@ class MPSConfig(SceneModel):
         "radius_laplacian, which reads a disordered arrangement at nearly its true area, where the free surface does "
         "not cut its support; a particle is then on the surface only when both densities read below "
         "surface_threshold; docs/physics.md §2.9); unset = 'smooth' with source = 'damped', 'ko96' with the others.")
+    laplacian: Literal["ko96", "higher_order"] = Field(
+        "ko96", description="Laplacian of the PPE and the viscous term: 'ko96' (2d/(lambda n0) sum w phi_ij, KO96) or "
+        "'higher_order' (Khayyer & Gotoh 2010: the weight 3 r_e/r^3 in 2-D, normalised on the initial lattice so "
+        "that it is exact for quadratics; docs/physics.md §2.3).")
     wall_pressure: Literal["solved", "mirrored"] = Field(
         "solved", description="Pressure of the wall particles: 'solved' (each a row of the PPE, KO96) or "
         "'mirrored' (no rows: a fluid particle's PPE reads each wall neighbour at its own pressure plus the "
