@@ -6,8 +6,8 @@ PPE row i (fluid or wall, not surface), Koshizuka & Oka (1996) with artificial c
     Σ_j a w_ij (p_i − p_j) + (α_c ρ/Δt²) p_i = γ_r (ρ/Δt²) (n*_i − n0)/n0,      a = 2d/(λ n0_l)
 
 (with ``mps.laplacian = "higher_order"`` the weight is Khayyer & Gotoh's 3 r_e/r³ and a = 2d / Σ r² w on the
-lattice, ``operators.laplacian_weight``); γ_r fixed or (Δt/T)² (an oscillation time T: the density term ρ (n* − n0)/(n0 T²) is then Δt-independent,
-docs/physics.md §1.4); or, with the mixed source of Tanaka & Masunaga (2010) (docs/physics.md §2.7, n* in place of nᵏ), right-hand
+lattice, ``operators.laplacian_weight``); γ_r fixed or (Δt/T)² (an oscillation time T: the density term
+ρ (n* − n0)/(n0 T²) is then Δt-independent, docs/physics.md §1.4); or, with the mixed source of Tanaka & Masunaga (2010) (docs/physics.md §2.7, n* in place of nᵏ), right-hand
 side (ρ/Δt) [γ (n*_i − n0)/(n0 Δt) − (1 − γ) ⟨∇·u*⟩_i], γ fixed or Δt/τ (a relaxation time τ: the density term
 (ρ/(Δt τ)) (n* − n0)/n0 then moves the water by a Δt-independent velocity);
 or, with the critically damped density source (``damped``, docs/physics.md §2.8), right-hand side
@@ -110,8 +110,9 @@ def _visit_diagonal_and_upper(state: ti.template(), f: ti.template(), c, i, j, a
     """acc = (diagonal, next entry, n_s, divergence sum, Neumann term): every non-dummy neighbour within re_l adds a
     w to the diagonal; an unknown one with j > i also becomes the row's next entry while the row has room (up to the
     next row's start). A mirrored wall neighbour adds nothing to the matrix: its p_j = p_i + ρ g·r_ij (a hydrostatic
-    Neumann condition) moves its term a w_ij (p_i − p_j) to the right-hand side as a w_ij ρ g·r_ij. For the damped source every neighbour also adds its terms of ``operators.smooth_density`` and
-    ``operators.divergence`` (the same terms in the same order as theirs, in this visit instead of two more)."""
+    Neumann condition) moves its term a w_ij (p_i − p_j) to the right-hand side as a w_ij ρ g·r_ij. For the damped
+    source every neighbour also adds its terms of ``operators.smooth_density`` and ``operators.divergence`` (the same
+    terms in the same order as theirs, in this visit instead of two more)."""
     d = state.x[j] - state.x[i]
     r = distance_within(d, ti.max(c.re_l, c.re_n))  # |d| within either radius; each weight tests its own
     if c.source == SOURCE_DAMPED:

@@ -52,8 +52,8 @@ class LatticeConstants:
     higher_order_moment: float  # Σ r² w_L of ``higher_order_weight`` of the same radius [-]
 
     def laplacian_coefficient(self, laplacian: str) -> float:
-        """2d / Σ_j r_j² w(r_j) on the lattice [1/m² for "ko96", whose weight is dimensionless; 1 for
-        "higher_order", whose weight is in 1/m²]: the factor that makes Σ_j w (φ_j − φ_i) times it exact for
+        """2d / Σ_j r_j² w(r_j) on the lattice ([1/m²] for "ko96", whose weight is dimensionless; [-] for
+        "higher_order", whose weight is in 1/m²): the factor that makes Σ_j w (φ_j − φ_i) times it exact for
         quadratic φ on the lattice. KO96's is 2d/(λ n0)."""
         moment = self.higher_order_moment if laplacian == "higher_order" else self.lam * self.n0
         return 2 * 2 / moment

@@ -209,8 +209,7 @@ def _visit_velocity_laplacian(state: ti.template(), f: ti.template(), c, i, j, a
 @ti.func
 def velocity_laplacian_sum(state: ti.template(), nb: ti.template(), f: ti.template(), c, i):
     """Σ_j (u_j − u_i) w(r_ij, re_l) over all neighbours (w the ``laplacian_weight``): the Laplacian ⟨∇²u⟩_i is
-    ``c.lap_coef`` (2d/(λ n0) for KO96's weight) times
-    this (docs/physics.md §1.2)."""
+    ``c.lap_coef`` (2d/(λ n0) for KO96's weight) times this (docs/physics.md §1.2)."""
     return fold_neighbors(nb, i, _visit_velocity_laplacian, state, f, c, ti.Vector([0.0, 0.0]))
 
 
