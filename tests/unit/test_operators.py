@@ -49,8 +49,8 @@ def test_lattice_constants_match_the_physics_table(radius, neighbours, n0, lam_o
 @pytest.mark.parametrize("radius, unnormalised", [(2.1, 8.505), (3.1, 7.427), (4.0, 6.707)])
 def test_the_higher_order_laplacian_needs_its_lattice_normalisation(radius, unnormalised):
     """Khayyer & Gotoh's (2010) Laplacian as published, (1/n0) Σ 3 r_e/r³ φ_ij, reads ∇²|r|² = 4 on the lattice as
-    8.505, 7.427 and 6.707 at r_e = 2.1, 3.1 and 4.0 l0 (docs/physics.md §2.3: sums of the lattice's 12, 28 and 44
-    neighbours, by hand); the normalised coefficient 2d / Σ r² w_L makes it 4, and KO96's rule gives its 2d/(λ n0)."""
+    8.505, 7.427 and 6.707 at r_e = 2.1, 3.1 and 4.0 l0 (docs/physics.md §2.3, which rounds them to 8.51, 7.43 and
+    6.71; summed over the lattice's 12, 28 and 44 neighbours by a loop of its own, not this code); the normalised coefficient 2d / Σ r² w_L makes it 4, and KO96's rule gives its 2d/(λ n0)."""
     l0 = 0.01
     c = lattice_constants(radius, l0)
     assert c.higher_order_moment / c.n0 == pytest.approx(unnormalised, abs=0.0005)

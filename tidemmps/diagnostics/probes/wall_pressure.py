@@ -44,7 +44,7 @@ class WallPressureProbe(PointProbe):
 
     Table, kind, units = WallPressureTable, "wall_pressure", "Pa"
 
-    def __init__(self, name, x, z, radius, sampling="interval_mean"):
+    def __init__(self, name, x, z, radius, sampling):
         super().__init__(name, x, z, radius)
         self.observes_steps = sampling == "interval_mean"
         self.step_sum, self.step_count = 0.0, 0  # the readings since the last frame
